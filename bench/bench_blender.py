@@ -13,8 +13,8 @@ throw-away Blender user folder, as the tests do. Measured in one run:
    Graph Editor area of the bpy module's window) on the same 131_01 action;
 3. the clip's keys tiled (bulk foreach_set) to `--frames` frames, one key per frame and channel,
    then `api.detect` + `api.add_markers` + `api.reduce` timed end to end, and the process's peak
-   memory (ru_maxrss). The reduce is in place here: a copy of an hour-long action would be
-   another 3 GB of Blender's own keyframes, whatever the add-on does.
+   memory (ru_maxrss). The reduce writes a new action, as it does by default, which holds only
+   the reduced keys (the hour's own keys are 3 GB of Blender's keyframes, most of the peak).
 
 Prints a table; exits 1 if a target is missed.
 """
@@ -161,7 +161,7 @@ def bench_hour(bpy, kp, path, n_frames):
     api.add_markers(obj, keyposes)
     steps["markers_s"] = time.perf_counter() - start - steps["detect_s"]
     try:
-        report = api.reduce(obj, keyposes, in_place=True)
+        report = api.reduce(obj, keyposes)
         steps["warnings"], steps["max_cm"] = report["warnings"], report["max_error_cm"]
     except Exception as error:  # reported as a missed target, with what went wrong
         steps["error"] = f"{type(error).__name__}: {error}"
@@ -204,7 +204,7 @@ def main():
         ("sample the long action (fast sampler alone)", f"{hour['sample_s']:.1f} s", ""),
         (f"detect ({hour['keyposes']} key poses; samples it again)", f"{hour['detect_s']:.1f} s", ""),
         ("markers", f"{hour['markers_s']:.2f} s", ""),
-        (f"reduce in place (max {hour['max_cm']:.1f} cm)", f"{hour['reduce_s']:.1f} s",
+        (f"reduce (max {hour['max_cm']:.1f} cm)", f"{hour['reduce_s']:.1f} s",
          f"FAILED {hour['error'][:200]}" if hour["error"] else ""),
         ("detect + markers + reduce", f"{hour['total_s']:.1f} s", f"target < {TARGET_HOUR_SECONDS:.0f} s"),
         ("peak memory (ru_maxrss)", f"{hour['peak'] / 1024 ** 3:.2f} GB",

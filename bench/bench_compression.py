@@ -38,6 +38,10 @@ Targets (exit status 1 if one is missed):
 4. ours within 1.25 times the optimal reference, on the short clips, both ways it can be read:
    (a) frames: the frames ours keeps for a bound, against the fewest that meet it;
    (b) error: our max error, against the least max error the same number of frames can have;
+   each against the reference over any frames, and over frames that keep the same key poses
+   (ours must keep them: they are where the motion's meaning is). Ours spends what the bound
+   leaves by dropping keys from channels, the reference keys every channel: (b) compares a
+   reduction that uses its error budget with one that does not, and says so;
 5. ours at least 20 times faster than Decimate (RATIO, same keys), summed over the clips.
 """
 
@@ -202,16 +206,19 @@ class Bench:
         self.restore(obj, source, copy)
         return row
 
-    def optimal(self, obj, first, last, ours):
+    def optimal(self, obj, first, last, ours, keyposes):
+        """The optimal reference: any frames, and frames that keep the key poses (as ours must)."""
         channels = self.compression.read_channels(obj, first, last)
         start = time.perf_counter()
         reference = self.reduce.OptimalReference(channels.values, channels.positions)
         rows = {"seconds": time.perf_counter() - start}
         for bound in BOUNDS:
-            fewest = reference.fewest(bound)
             k = len(ours[bound]["frames_kept"])
-            rows[bound] = {"fewest": len(fewest), "fewest_cm": reference.error_cm(fewest),
-                           "at_k_cm": reference.error_cm(reference.frames(k, "max")), "k": k}
+            rows[bound] = {"k": k}
+            for name, required in (("any", ()), ("keyposes", keyposes.frames)):
+                fewest = reference.fewest(bound, required)
+                rows[bound][name] = {"fewest": len(fewest), "fewest_cm": reference.error_cm(fewest),
+                                     "at_k_cm": reference.error_cm(reference.frames(k, "max", required))}
         return rows
 
     def clip(self, kind, path):
@@ -232,7 +239,7 @@ class Bench:
         result["error"] = {b: self.decimate_to_bound(obj, source, original, first, last, b) for b in BOUNDS}
         result["naive"] = self.naive(obj, source, original, first, last, result["ours"][1.0]["frames_kept"])
         if result["T"] <= SHORT_CLIP:
-            result["optimal"] = self.optimal(obj, first, last, result["ours"])
+            result["optimal"] = self.optimal(obj, first, last, result["ours"], keyposes)
         return result
 
 
@@ -254,10 +261,11 @@ def print_clip(name, r):
         print(row_text(f"Decimate ERROR {r['error'][b]['margin']:.2g} (≤{b:g})", r["error"][b]))
     print(row_text("naive, ours' 1 cm frames", r["naive"]))
     for b in BOUNDS if "optimal" in r else ():
-        o = r["optimal"][b]
-        print(f"  optimal ≤{b:g} cm: fewest {o['fewest']} frames (max {o['fewest_cm'][1]:.2f} cm); "
-              f"with ours' {o['k']} frames: max {o['at_k_cm'][1]:.2f} cm, "
-              f"mean {o['at_k_cm'][0]:.3f} cm ({r['optimal']['seconds']:.0f} s)")
+        for name, label in (("any", "any frames"), ("keyposes", "with the key poses")):
+            o, k = r["optimal"][b][name], r["optimal"][b]["k"]
+            print(f"  optimal ≤{b:g} cm, {label}: fewest {o['fewest']} frames "
+                  f"(max {o['fewest_cm'][1]:.2f} cm); with ours' {k}: max {o['at_k_cm'][1]:.2f} cm, "
+                  f"mean {o['at_k_cm'][0]:.3f} cm")
     sys.stdout.flush()
 
 
@@ -270,9 +278,20 @@ def report(results):
     keys_ratio = {b: sum(r["ours"][b]["keys"] for r in rs) / sum(r["error"][b]["keys"] for r in rs)
                   for b in BOUNDS}
     short = [r for r in rs if "optimal" in r]
-    frames_ratio = [len(r["ours"][b]["frames_kept"]) / r["optimal"][b]["fewest"]
-                    for r in short for b in BOUNDS]
-    error_ratio = [r["ours"][b]["max"] / r["optimal"][b]["at_k_cm"][1] for r in short for b in BOUNDS]
+
+    def optimal_ratios(name):
+        frames = [r["optimal"][b]["k"] / r["optimal"][b][name]["fewest"] for r in short for b in BOUNDS]
+        error = [r["ours"][b]["max"] / r["optimal"][b][name]["at_k_cm"][1] for r in short for b in BOUNDS]
+        return frames, error
+
+    def optimal_check(label, ratios):
+        ok = bool(short) and max(ratios) <= TARGET_OPTIMAL_RATIO
+        detail = (f"{len(short)} short clips: median {np.median(ratios):.2f}×, worst {max(ratios):.2f}×"
+                  if short else "no short clip")
+        return label, ok, detail
+
+    frames_ratio, error_ratio = optimal_ratios("any")
+    frames_kp, error_kp = optimal_ratios("keyposes")
     speedup = (sum(r["ratio"][b]["seconds"] for r in rs for b in BOUNDS)
                / sum(r["ours"][b]["seconds"] for r in rs for b in BOUNDS))
     checks = [
@@ -283,14 +302,10 @@ def report(results):
          f"{sum(wins)} of {len(wins)} (clip, bound) pairs ({np.mean(wins):.0%})"),
         ("same bound: our keys ≤ 1.5 × Decimate's", max(keys_ratio.values()) <= TARGET_KEYS_RATIO,
          ", ".join(f"{b:g} cm: {v:.2f}×" for b, v in keys_ratio.items())),
-        ("optimal (a): our frames ≤ 1.25 × the fewest",
-         bool(short) and max(frames_ratio) <= TARGET_OPTIMAL_RATIO,
-         f"{len(short)} short clips: median {np.median(frames_ratio):.2f}×, worst {max(frames_ratio):.2f}×"
-         if short else "no short clip"),
-        ("optimal (b): our max error ≤ 1.25 × the least",
-         bool(short) and max(error_ratio) <= TARGET_OPTIMAL_RATIO,
-         f"median {np.median(error_ratio):.2f}×, worst {max(error_ratio):.2f}×"
-         if short else "no short clip"),
+        optimal_check("optimal (a): our frames ≤ 1.25 × the fewest", frames_ratio),
+        optimal_check("optimal (a), the reference keeping the key poses too", frames_kp),
+        optimal_check("optimal (b): our max error ≤ 1.25 × the least", error_ratio),
+        optimal_check("optimal (b), the reference keeping the key poses too", error_kp),
         ("≥ 20 × faster than Decimate", speedup >= TARGET_SPEEDUP, f"{speedup:.1f}×"),
     ]
     print()

@@ -573,10 +573,12 @@ class ArmatureModel:
             moving = self.object_parent.ndim == 3 or any(key[0] is None for key in part)
             world = self._object_matrices(part, start, stop - start if moving else 1)
             if moving:
-                heads = heads.transpose(1, 0, 2) @ world[:, :3, :3].transpose(0, 2, 1)
+                out[start:stop] = heads.transpose(1, 0, 2) @ world[:, :3, :3].transpose(0, 2, 1)
+                out[start:stop] += world[:, None, :3, 3]
             else:  # one matrix for every frame: a single BLAS product
-                heads = (heads.reshape(-1, 3) @ world[0, :3, :3].T).reshape(heads.shape).transpose(1, 0, 2)
-            out[start:stop] = heads + world[:, None, :3, 3]
+                heads = (heads.reshape(-1, 3) @ world[0, :3, :3].T).reshape(heads.shape)
+                heads += world[0, :3, 3]
+                out[start:stop] = heads.transpose(1, 0, 2)
         return out
 
     def pose_matrices(self, channels, n_frames=None):
@@ -601,6 +603,13 @@ class ArmatureModel:
         return np.broadcast_to(parent, (n, 4, 4)) @ _affine(rot * scale[:, None, :], location)
 
 
+def _transform(matrices, vectors):
+    """matrices (..., 3, 3) @ vectors (..., 3), broadcast: numpy's matmul takes a slow, unblocked
+    path for stacks of matrix-vector products, ten to fifty times slower than this."""
+    return (matrices[..., 0] * vectors[..., None, 0] + matrices[..., 1] * vectors[..., None, 1]
+            + matrices[..., 2] * vectors[..., None, 2])
+
+
 def _affine(rot, loc):
     out = np.zeros(rot.shape[:-2] + (4, 4))
     out[..., :3, :3], out[..., :3, 3], out[..., 3, 3] = rot, loc, 1.0
@@ -623,7 +632,7 @@ class _Solver:
         parent_rot = rest[parents[child], :3, :3].transpose(0, 2, 1)
         offsets[child, :3, :3] = parent_rot @ rest[child, :3, :3]
         offset = rest[child, :3, 3] - rest[parents[child], :3, 3]
-        offsets[child, :3, 3] = (parent_rot @ offset[..., None])[..., 0]
+        offsets[child, :3, 3] = _transform(parent_rot, offset)
         self.offsets = offsets
         self.static = {prop: np.array([[model.static.get((name, prop, i), DEFAULTS[prop][i])
                                         for i in range(PROP_SIZES[prop])] for name in names],
@@ -705,15 +714,15 @@ class _Solver:
             if usual.size:
                 parent = parents[usual]
                 # parent rotation @ a constant matrix or vector is one BLAS product per bone
+                loc[usual] = _transform(rot[parent], offsets[usual, None, :3, 3]) + loc[parent]
                 flat = rot[parent].reshape(len(usual), 3 * n, 3)
-                loc[usual] = (flat @ offsets[usual, :3, 3, None]).reshape(len(usual), n, 3) + loc[parent]
                 turned = needed[usual] | has_loc[usual]
                 rotscale = (flat[turned] @ offsets[usual[turned], :3, :3]).reshape(-1, n, 3, 3)
                 for k, j in enumerate(usual[turned]):
                     if needed[j]:
                         rot[j] = rotscale[k] @ chan_rot[j]
                     if has_loc[j]:
-                        loc[j] += (rotscale[k] @ chan_loc[own_loc[j], :, :, None])[..., 0]
+                        loc[j] += _transform(rotscale[k], chan_loc[own_loc[j]])
             for j in other:
                 own = chan_loc[own_loc[j]] if j in own_loc else np.zeros((n, 3))
                 parent = None if parents[j] < 0 else _affine(rot[parents[j]], loc[parents[j]])
@@ -725,7 +734,7 @@ class _Solver:
         """BKE_armature_mat_bone_to_pose of one bone (n, 4, 4), with every inherit option."""
         rotscale, loc_mat, post_scale = self.parent_transform(j, parent_pose)
         out = rotscale @ chan
-        out[:, :3, 3] = (loc_mat[..., :3, :3] @ chan[:, :3, 3, None])[..., 0] + loc_mat[..., :3, 3]
+        out[:, :3, 3] = _transform(loc_mat[..., :3, :3], chan[:, :3, 3]) + loc_mat[..., :3, 3]
         return out if post_scale is None else _rescale_axes(out, post_scale)
 
     def parent_transform(self, j, parent_pose):

@@ -52,7 +52,7 @@ CHANNEL_SHARE = 0.75  # of an error bound, what one channel may spend by skippin
 CONTACT_ERROR_CM = 1.0  # how far a planted foot may drift when only key poses are asked for
 RELATIVE_TOLERANCE = 1e-3  # channels that move no joint (custom properties): of their range
 FORCE_SHARE = 0.5  # forcing keys on a frame stops when the rest could add this much of the bound
-ROWS_PER_BATCH = 20_000  # frames posed at once by the optimal reference (bounded memory)
+ROWS_PER_BATCH = 20_000  # frames posed at once (memory stays bounded on an hour of mocap)
 FIT_ELEMENTS = 1 << 21  # samples fitted at once (frames x channels), so long takes stay in memory
 SLIDE_PASSES = 2  # rounds of moving kept frames to better places, then pruning, after refinement
 SLIDE_CANDIDATES = 8  # places tried for a kept frame between its neighbours
@@ -244,7 +244,8 @@ class Reduction:
 
     def __init__(self, values, positions, frames=(), sensitivity=None, influence=None, pins=(),
                  original=None):
-        self.values = np.asarray(values, dtype=np.float64)
+        values = np.asarray(values)
+        self.values = values.astype(np.result_type(values.dtype, np.float32), copy=False)  # float32 stays
         if self.values.ndim != 2 or len(self.values) < 2:
             raise ParameterError(f"a reduction needs channels of shape (frames >= 2, channels), got "
                                  f"{self.values.shape}")
@@ -256,9 +257,8 @@ class Reduction:
             self.original = None
             n_joints = len(influence)
         else:
-            if original is None:
-                original = positions(self.values, np.arange(n_frames))
-            self.original = np.asarray(original, dtype=np.float64)
+            self.original = (self._posed(np.arange(n_frames), self.values) if original is None
+                             else np.asarray(original, dtype=self.values.dtype))
             n_joints = self.original.shape[1]
         self.sensitivity = (np.ones(n_channels) if sensitivity is None
                             else np.asarray(sensitivity, dtype=np.float64))
@@ -275,7 +275,7 @@ class Reduction:
         self._protected = set(self._kept)  # the key poses, ends and pins: never pruned
         self.tolerance = np.zeros(n_channels)
         self.fitted = np.empty_like(self.values)
-        self.errors_cm = np.empty((n_frames, n_joints))
+        self.errors_cm = np.empty((n_frames, n_joints), dtype=self.values.dtype)
         self._dirty = np.zeros(n_frames, dtype=bool)
         self._rebuild(every_frame=True)
 
@@ -675,8 +675,22 @@ class Reduction:
         if self._positions is None:
             deviation = np.abs(self.fitted[rows] - self.values[rows]) * self.sensitivity
             return deviation @ self.influence.T * 100.0
-        posed = self._positions(self.fitted[rows], rows)
-        return np.linalg.norm(posed - self.original[rows], axis=2) * 100.0
+        out = np.empty((len(rows), self.original.shape[1]), dtype=self.values.dtype)
+        for lo in range(0, len(rows), ROWS_PER_BATCH):
+            part = rows[lo:lo + ROWS_PER_BATCH]
+            out[lo:lo + len(part)] = joint_errors_cm(self.original[part], self._positions(self.fitted[part], part))
+        return out
+
+    def _posed(self, rows, table):
+        """(N, J, 3) what the rig model poses from `table` on frames `rows`, a batch at a time."""
+        out = None
+        for lo in range(0, len(rows), ROWS_PER_BATCH):
+            part = rows[lo:lo + ROWS_PER_BATCH]
+            posed = self._positions(table[part], part)
+            if out is None:
+                out = np.empty((len(rows),) + posed.shape[1:], dtype=table.dtype)
+            out[lo:lo + len(part)] = posed
+        return out
 
 
 def _has(keys, f):
@@ -733,13 +747,13 @@ class OptimalReference:
             self.worst[first, n] = error.max(axis=1)
             self.total[first, n] = error.sum(axis=1)
 
-    def frames(self, n_frames, objective="max"):
-        """The `n_frames` kept frames (with both ends) of least max or mean error."""
-        return self._solve(objective, n_frames=n_frames)
+    def frames(self, n_frames, objective="max", required=()):
+        """The `n_frames` kept frames (with both ends, and `required`) of least max or mean error."""
+        return self._solve(objective, required, n_frames=n_frames)
 
-    def fewest(self, max_error_cm):
-        """The fewest kept frames whose max error is within `max_error_cm`."""
-        return self._solve("max", bound=max_error_cm)
+    def fewest(self, max_error_cm, required=()):
+        """The fewest kept frames (with `required`) whose max error is within `max_error_cm`."""
+        return self._solve("max", required, bound=max_error_cm)
 
     def error_cm(self, frames):
         """(mean, max) error of keys on every channel at `frames`."""
@@ -748,11 +762,16 @@ class OptimalReference:
         error = np.linalg.norm(posed - self.original, axis=2) * 100.0
         return float(error.mean()), float(error.max())
 
-    def _solve(self, objective, n_frames=None, bound=None):
+    def _solve(self, objective, required, n_frames=None, bound=None):
         if objective not in ("max", "mean"):
             raise ParameterError(f"objective must be 'max' or 'mean', not {objective!r}")
         count = len(self.values)
-        cost = self.worst if objective == "max" else self.total
+        cost = (self.worst if objective == "max" else self.total).copy()
+        needed = np.zeros(count, dtype=np.int64)
+        needed[np.asarray(required, dtype=np.int64)] = 1
+        before = np.cumsum(needed)  # required frames up to each frame
+        for n in range(2, self.max_gap + 1):  # no segment may pass over a required frame
+            cost[:count - n, n][before[n - 1:count - 1] - before[:count - n] > 0] = np.inf
         combine = np.maximum if objective == "max" else np.add
         best = np.full(count, np.inf)
         best[0] = 0.0
@@ -771,11 +790,12 @@ class OptimalReference:
             back.append(arg)
             if bound is not None and best[-1] <= bound:
                 break
+        if np.isinf(best[-1]):
+            raise ParameterError(f"no {limit} frames reach the end with gaps of at most {self.max_gap} "
+                                 f"frames and the {len(required)} required")
         frames = [count - 1]
         for arg in reversed(back):
             frames.append(int(arg[frames[-1]]))
-        if frames[-1] != 0:
-            raise ParameterError(f"no {limit} frames reach the end with gaps of at most {self.max_gap}")
         return frames[::-1]
 
 

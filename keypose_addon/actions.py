@@ -33,13 +33,14 @@ def action_fcurves(action, slot=None):
     return []
 
 
-def new_action(obj, name):
-    """A new, empty action assigned to `obj`, with a slot for it where Blender has slots."""
+def new_action(obj, name, slot_name=None):
+    """A new, empty action assigned to `obj`, with a slot for it (named `slot_name`, default the
+    object's) where Blender has slots."""
     action = bpy.data.actions.new(name)
     anim = obj.animation_data_create()
     anim.action = action
     if SLOTTED:
-        anim.action_slot = action.slots.new(obj.id_type, obj.name)
+        anim.action_slot = action.slots.new(obj.id_type, slot_name or obj.name)
     return action
 
 
@@ -60,3 +61,46 @@ def assign_action(obj, action, slot=None):
     anim.action = action
     if identifier is not None:
         anim.action_slot = action.slots[identifier]
+
+
+FCURVE_SETTINGS = ("extrapolation", "color_mode", "color", "select", "lock", "mute", "hide", "auto_smoothing")
+GROUP_SETTINGS = ("color_set", "show_expanded", "lock", "mute", "select")
+
+
+def copy_without_keys(obj, action, slot, name, frame_start, frame_end):
+    """A new action assigned to `obj` like `action` (for `slot`): its F-curves with their groups
+    and settings but no keys, its pose markers, frame range and custom properties. Returns
+    (action, its F-curves in the order of `action_fcurves`), or None where a curve holds more
+    than the keys a reduction of frame_start..frame_end replaces (modifiers, baked samples, no
+    keys, keys outside the range), which only a full copy keeps.
+
+    Reducing rekeys every keyed curve: copying an hour of mocap's keys first (3 GB) only to
+    replace them would double the memory."""
+    fcurves = action_fcurves(action, slot)
+    if any(len(fc.modifiers) or len(fc.sampled_points) or not len(fc.keyframe_points)
+           or fc.keyframe_points[0].co[0] < frame_start or fc.keyframe_points[-1].co[0] > frame_end
+           for fc in fcurves):
+        return None
+    copy = new_action(obj, name, slot.name_display if SLOTTED and slot is not None else None)
+    copied = []
+    for fc in fcurves:
+        new = new_fcurve(obj, fc.data_path, fc.array_index, fc.group.name if fc.group else "")
+        _copy_settings(fc, new, FCURVE_SETTINGS)
+        if fc.group is not None:
+            _copy_settings(fc.group, new.group, GROUP_SETTINGS)
+        copied.append(new)
+    for marker in action.pose_markers:
+        new_marker = copy.pose_markers.new(marker.name)
+        new_marker.frame, new_marker.select = marker.frame, marker.select
+    copy.use_frame_range, copy.use_cyclic = action.use_frame_range, action.use_cyclic
+    if action.use_frame_range:
+        copy.frame_start, copy.frame_end = action.frame_start, action.frame_end
+    for key, value in action.items():
+        copy[key] = value
+    return copy, copied
+
+
+def _copy_settings(source, target, names):
+    for name in names:
+        if hasattr(source, name):
+            setattr(target, name, getattr(source, name))

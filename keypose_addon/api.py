@@ -18,11 +18,10 @@ import numpy as np
 from ..core.detectors import DEFAULT_METHOD, KeyPoses
 from ..core.detectors import detect as core_detect
 from ..core.errors import KeyposeError, MotionError
-from ..core.metrics import reconstruction_error_cm
 from ..core.reduce import find_contacts
 from ..core.skeleton import BODY_POINTS
 from . import compression, fastsample, guards, sampling, writing
-from .actions import action_fcurves, assign_action, object_action
+from .actions import action_fcurves, assign_action, copy_without_keys, object_action
 
 REDUCED_SUFFIX = ".keyposes"
 
@@ -160,35 +159,41 @@ def reduce(obj, keyposes=None, in_place=False, max_error_cm=None, n_frames=None,
     keys_before = writing.key_count(action_fcurves(action, slot))
     fake_user = action.use_fake_user
     backup = action.copy() if in_place else None  # what a failure half-way puts back: never half-written keys
-    reduced = action if in_place else _copy_action(obj, action, slot)
     try:
-        def measure():
-            return sample(obj, first, last, exact, progress, warnings)
+        def measure(frame_start, frame_end):
+            return sample(obj, frame_start, frame_end, exact, progress, warnings)
 
         def contacts_of(motion):
-            return find_contacts(motion, _body_map(obj)) if keep_contacts else []
+            return find_contacts(motion, _body_map(obj))
 
-        reduction, original, result, contacts = compression.reduce_action(
-            obj, first, last, keyposes.frames, measure, max_error_cm, n_frames, contacts_of,
-            play_original=exact is True, warnings=warnings)
+        def written(fcurves):
+            return fcurves if in_place else _copy_action(obj, action, slot, fcurves, first, last)
+
+        reduction, errors, contacts = compression.reduce_action(
+            obj, first, last, keyposes.frames, measure, max_error_cm, n_frames,
+            contacts_of if keep_contacts else None, play_original=exact is True, warnings=warnings,
+            written=written)
     except BaseException:
-        if reduced is not action:
-            assign_action(obj, action, object_action(obj)[1])
-            bpy.data.actions.remove(reduced)
+        playing = object_action(obj)[0]
+        if playing is not action:  # the copy, made here
+            assign_action(obj, action, slot)
+            if playing is not None:
+                bpy.data.actions.remove(playing)
             action.use_fake_user = fake_user
         else:
             _put_back(action, backup)
         raise
+    reduced = object_action(obj)[0]
     if backup is not None:
         bpy.data.actions.remove(backup)
-    mean_cm, max_cm = reconstruction_error_cm(original, result)
+    mean_cm, max_cm = float(errors.mean(dtype=np.float64)), float(errors.max())
     report = {
         "object": obj.name, "action": reduced.name, "source_action": action.name,
         "frames_kept": [first + f for f in reduction.frames], "keys_before": keys_before,
         "keys_after": writing.key_count(action_fcurves(*object_action(obj))),
         "mean_error_cm": mean_cm, "max_error_cm": max_cm, "max_error_bound_cm": max_error_cm,
         "contacts": [{"point": c.point, "start": first + c.start, "end": first + c.end} for c in contacts],
-        "warnings": warnings,
+        "warnings": list(dict.fromkeys(warnings)),  # each measured window says the same
     }
     _remember_reduction(obj, report)
     return report
@@ -225,12 +230,21 @@ def _put_back(action, backup):
     backup.name, backup.use_fake_user = name, fake_user
 
 
-def _copy_action(obj, action, slot):
-    copy = action.copy()
-    copy.name = action.name + REDUCED_SUFFIX
+def _copy_action(obj, action, slot, fcurves, first, last):
+    """The copy of `action` that `obj` then plays (the original keeps a fake user): its F-curves
+    that match `fcurves`, in their order. Without the keys where it can (`copy_without_keys`)."""
+    name = action.name + REDUCED_SUFFIX
     action.use_fake_user = True
-    assign_action(obj, copy, slot)
-    return copy
+    thin = copy_without_keys(obj, action, slot, name, first, last)
+    if thin is None:
+        copy = action.copy()
+        copy.name = name
+        assign_action(obj, copy, slot)
+        copied = action_fcurves(*object_action(obj))
+    else:
+        copied = thin[1]
+    by_path = {(fc.data_path, fc.array_index): fc for fc in copied}
+    return [by_path[fc.data_path, fc.array_index] for fc in fcurves]
 
 
 def _remember(obj, keyposes):

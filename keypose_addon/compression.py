@@ -35,6 +35,7 @@ from .sampling import bone_hierarchy
 
 MODEL_MARGIN = 0.01  # the model aims this much (relative) under a bound, for float32 keys
 MAX_MEASURED_ROUNDS = 50  # rounds of write, measure, key more: each only adds keys, so it ends
+MEASURE_WINDOW = 32_768  # frames posed and measured at a time (an hour is 432,000)
 
 
 @dataclass
@@ -60,7 +61,8 @@ def read_channels(obj, frame_start, frame_end):
     keys = [channel_key(fc) for fc in fcurves]
     if model is not None:
         keys = [k if k in modelled else None for k in keys]
-    values = writing.continuous_samples(fcurves, np.arange(frame_start, frame_end + 1, dtype=np.float64))
+    values = writing.continuous_samples(fcurves, np.arange(frame_start, frame_end + 1, dtype=np.float64),
+                                        dtype=np.float32)  # as Blender keeps them
     sensitivity, influence = _reach(obj, keys)
     positions = None if model is None else _poser(model, keys)
     return Channels(fcurves, keys, values, sensitivity, influence, positions, not_exact)
@@ -137,9 +139,11 @@ def write(channels, reduction, frame_start):
 
 
 def reduce_action(obj, frame_start, frame_end, frames, measure, max_error_cm=None, n_frames=None,
-                  contacts_of=None, play_original=False, warnings=None):
-    """Reduce the action animating `obj` on frame_start..frame_end, in place: (the Reduction,
-    the original Motion, the Motion that `measure()` samples from the result, the contacts).
+                  contacts_of=None, play_original=False, warnings=None, written=None):
+    """Reduce the action animating `obj` on frame_start..frame_end: (the Reduction, the joint
+    errors in cm (T, J) of the result as `measure(first, last)` samples it, against the original,
+    the contacts). The keys go to `written(F-curves read)`, the F-curves to write in their place
+    (default: those read, in place), called once the original is read.
 
     `frames` (indices into the range) are kept, and the starts and ends of the contacts that
     `contacts_of(original Motion)` finds are pinned. With `max_error_cm` the frames are
@@ -150,21 +154,24 @@ def reduce_action(obj, frame_start, frame_end, frames, measure, max_error_cm=Non
     Channels thinned without a bound stay within DEFAULT_TOLERANCE_CM of the error they had
     with a key on every kept frame. The original is the model's where that is exact (it poses
     the rig as Blender does), else (or with `play_original`) what `measure()` samples now.
+    An hour of mocap fits in memory: values, curves and positions are float32, as Blender keeps
+    them, and the result is measured a window of frames at a time.
     """
     warnings = [] if warnings is None else warnings
     channels = read_channels(obj, frame_start, frame_end)
     if channels.not_exact:
         warnings.append(f"the error is estimated from the channels while refining ({channels.not_exact}); "
                         "the bound is checked by playing the result")
-        original = measure()
-    elif play_original:
-        original = measure()
+    if channels.not_exact or play_original:
+        original = measure(frame_start, frame_end).positions.astype(np.float32)
     else:
-        original = _model_motion(obj, channels)
-    contacts = contacts_of(original) if contacts_of else []
+        original = _model_positions(channels)
+    contacts = contacts_of(_motion(obj, original)) if contacts_of else []
+    if written is not None:
+        channels = replace(channels, fcurves=written(channels.fcurves))
     reduction = Reduction(channels.values, channels.positions, frames, channels.sensitivity,
                           channels.influence, pins=contact_pins(contacts),
-                          original=None if channels.positions is None else original.positions)
+                          original=None if channels.positions is None else original)
     if max_error_cm is not None:
         bound = np.asarray(float(max_error_cm))
         tolerance = CHANNEL_SHARE * float(max_error_cm)
@@ -179,9 +186,8 @@ def reduce_action(obj, frame_start, frame_end, frames, measure, max_error_cm=Non
         reduction.refine(bound * (1.0 - MODEL_MARGIN))
     reduction.thin(tolerance, None if bound is None else bound * (1.0 - MODEL_MARGIN))
     write(channels, reduction, frame_start)
-    result = measure()
+    errors = _measured_errors(measure, original, frame_start)
     for _ in range(MAX_MEASURED_ROUNDS if bound is not None else 0):
-        errors = joint_errors_cm(original.positions, result.positions)
         if (errors <= bound).all():
             break
         if not reduction.fix(errors, bound):
@@ -190,15 +196,37 @@ def reduce_action(obj, frame_start, frame_end, frames, measure, max_error_cm=Non
                             "keyed there")
             break
         write(channels, reduction, frame_start)
-        result = measure()
-    return reduction, original, result, contacts
+        errors = _measured_errors(measure, original, frame_start)
+    return reduction, errors, contacts
 
 
-def _model_motion(obj, channels):
-    """The Motion the model poses from the channels: what the fast sampler gives, sampled once."""
+def _measured_errors(measure, original, frame_start):
+    """(T, J) cm of what `measure(first, last)` samples against `original` (T, J, 3), a window
+    of MEASURE_WINDOW frames at a time."""
+    errors = np.empty(original.shape[:2], dtype=np.float32)
+    for lo in range(0, len(original), MEASURE_WINDOW):
+        hi = min(len(original), lo + MEASURE_WINDOW)
+        played = measure(frame_start + lo, frame_start + hi - 1)
+        errors[lo:hi] = joint_errors_cm(original[lo:hi], played.positions)
+    return errors
+
+
+def _model_positions(channels):
+    """(T, J, 3) float32: what the model poses from the channels, a window at a time."""
+    n = len(channels.values)
+    out = None
+    for lo in range(0, n, MEASURE_WINDOW):
+        rows = np.arange(lo, min(n, lo + MEASURE_WINDOW))
+        posed = channels.positions(channels.values[rows], rows)
+        if out is None:
+            out = np.empty((n,) + posed.shape[1:], dtype=np.float32)
+        out[rows] = posed
+    return out
+
+
+def _motion(obj, positions):
+    """A Motion of the armature's bones at `positions` (the scene's frame rate)."""
     names, parents = bone_hierarchy(obj)
     scene = bpy.context.scene
     action, _ = object_action(obj)
-    positions = channels.positions(channels.values, np.arange(len(channels.values)))
-    fps = scene.render.fps / scene.render.fps_base
-    return Motion(positions, names, parents, fps, f"{obj.name}/{action.name}")
+    return Motion(positions, names, parents, scene.render.fps / scene.render.fps_base, f"{obj.name}/{action.name}")

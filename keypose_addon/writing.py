@@ -112,7 +112,7 @@ def reduce_fcurves(fcurves, frames):
         rekey(fc, frames, column)
 
 
-def continuous_samples(fcurves, frames):
+def continuous_samples(fcurves, frames, dtype=np.float64):
     """(T, C) the F-curves' values on `frames` (every frame of a range), made continuous so that
     keys taken from them interpolate the way the original turns.
 
@@ -121,11 +121,9 @@ def continuous_samples(fcurves, frames):
     interpolation takes the short way as the original did. Quaternions are grouped by data
     path, so an object's own transforms are treated alike.
     """
-    values = np.empty((len(frames), len(fcurves)))
+    values = np.empty((len(frames), len(fcurves)), dtype=dtype)
     for i, (fc, curve) in enumerate(zip(fcurves, fastsample.evaluate_many(fcurves, frames), strict=True)):
-        values[:, i] = curve
-        if fc.data_path.endswith("rotation_euler"):
-            values[:, i] = np.unwrap(values[:, i])
+        values[:, i] = np.unwrap(curve) if fc.data_path.endswith("rotation_euler") else curve
     column = {fc.as_pointer(): i for i, fc in enumerate(fcurves)}
     for quaternion in _quaternion_channels(fcurves):
         columns = [column[fc.as_pointer()] for fc in quaternion]

@@ -85,8 +85,11 @@ class SemanticDetector(Detector):
         features = whole_body_features(motion, mapping)
         weights = v["falloff"] ** np.arange(v["scales"])
         widths = [self.frames_of(v["epsilon"] * 2 ** k, motion.fps) for k in range(v["scales"])]
-        curve = sum(w * extremality(features, width, strict=True).mean(axis=1)
-                    for w, width in zip(weights, widths)) / weights.sum()
+        # one feature at a time: contiguous columns run several times faster, and an hour's
+        # temporaries stay a column's size
+        curve = sum(w * extremality(column, width, strict=True)
+                    for w, width in zip(weights, widths) for column in np.ascontiguousarray(features.T))
+        curve /= weights.sum() * features.shape[1]
         peaks, prom = find_peaks(curve, min_height=STILL)
         context = self.frames_of(v["context"], motion.fps)
         local_top = np.maximum(running_extreme(curve, context, np.maximum),

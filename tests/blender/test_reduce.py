@@ -120,6 +120,41 @@ def test_key_poses_only_and_a_number_of_frames(bpy, kp, bvh_armature):
         kp.api.reduce(obj, keyposes, ratio=1.5)
 
 
+def action_settings(kp, obj, action):
+    """What a copy of an action must carry besides its keys."""
+    curves = [(fc.data_path, fc.array_index, fc.group.name if fc.group else "", fc.extrapolation, fc.mute,
+               fc.hide, fc.lock) for fc in kp.actions.action_fcurves(action, kp.actions.object_action(obj)[1])]
+    return (curves, [(m.name, m.frame) for m in action.pose_markers], dict(action.items()),
+            action.use_frame_range, tuple(action.frame_range))
+
+
+def test_the_copy_carries_all_but_the_keys_and_gives_what_a_full_copy_gives(bpy, kp, bvh_armature):
+    """The reduced copy is built without the original's keys (an hour of them is 3 GB), yet it
+    is the action a full copy would be: curves, groups, settings, markers, properties, keys."""
+    obj = bvh_armature
+    source = obj.animation_data.action
+    fcurves = kp.actions.action_fcurves(source, kp.actions.object_action(obj)[1])
+    fcurves[3].mute, fcurves[4].extrapolation, fcurves[5].lock = True, 'LINEAR', True
+    source.pose_markers.new("contact").frame = 40
+    source["take"] = "131_03"
+    expected = action_settings(kp, obj, source)
+    keyposes = kp.api.detect(obj, "energy")
+    first, last = kp.api.frame_range(obj)
+    thin = kp.api.reduce(obj, keyposes)
+    assert action_settings(kp, obj, obj.animation_data.action) == expected
+    thin_keys = keyframes(kp, obj, obj.animation_data.action)
+    kp.actions.assign_action(obj, source, kp.actions.object_action(obj)[1])
+    assert kp.actions.copy_without_keys(obj, source, kp.actions.object_action(obj)[1], "x", first + 1, last) is None
+    kp.actions.assign_action(obj, source, kp.actions.object_action(obj)[1])
+    kp.actions.new_fcurve(obj, '["unused"]', 0, "")  # a curve with no keys: only a full copy keeps it
+    before = keyframes(kp, obj, source)
+    full = kp.api.reduce(obj, keyposes)
+    full_keys = keyframes(kp, obj, obj.animation_data.action)
+    assert len(full_keys.pop(('["unused"]', 0))) == 0
+    assert same_keys(full_keys, thin_keys) and full["keys_after"] == thin["keys_after"]
+    assert same_keys(keyframes(kp, obj, source), before)
+
+
 def foot_error_in_contacts(kp, obj, original, report, first, last):
     """The largest distance (cm) of a contact's foot from where the original plants it."""
     errors = played_error_cm(kp, obj, original, first, last)

@@ -230,6 +230,10 @@ def test_dynamic_programming_is_optimal(performer):
         assert len(best_max) == len(best_mean) == k
         assert reference.error_cm(best_max)[1] == pytest.approx(errors[:, 1].min(), rel=1e-9)
         assert reference.error_cm(best_mean)[0] == pytest.approx(errors[:, 0].min(), rel=1e-9)
+    with_frame_7 = [i for i, frames in enumerate(every) if 7 in frames]
+    constrained = reference.frames(5, "max", required=[7])
+    assert 7 in constrained
+    assert reference.error_cm(constrained)[1] == pytest.approx(errors[with_frame_7, 1].min())
     bound = np.sort(errors[:, 1])[len(errors) // 2]  # one that 5 frames can meet, though not all of them
     fewest = reference.fewest(bound)
     assert reference.error_cm(fewest)[1] <= bound
