@@ -65,7 +65,7 @@ DEFAULTS = {"location": (0, 0, 0), "rotation_quaternion": (1, 0, 0, 0), "rotatio
 EULER_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
 ROTATION_MODES = EULER_ORDERS + ("QUATERNION", "AXIS_ANGLE")
 INHERIT_SCALE_MODES = ("FULL", "FIX_SHEAR", "ALIGNED", "AVERAGE", "NONE", "NONE_LEGACY")
-FRAME_CHUNK = 1024  # FK runs over this many frames at a time, so memory stays bounded
+FRAME_CHUNK = 2048  # FK runs over this many frames at a time, so memory stays bounded
 
 
 # ---------------------------------------------------------------------------------------------

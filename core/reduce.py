@@ -52,7 +52,7 @@ CHANNEL_SHARE = 0.75  # of an error bound, what one channel may spend by skippin
 CONTACT_ERROR_CM = 1.0  # how far a planted foot may drift when only key poses are asked for
 RELATIVE_TOLERANCE = 1e-3  # channels that move no joint (custom properties): of their range
 FORCE_SHARE = 0.5  # forcing keys on a frame stops when the rest could add this much of the bound
-ROWS_PER_BATCH = 20_000  # frames posed at once (memory stays bounded on an hour of mocap)
+ROWS_PER_BATCH = 8192  # frames posed at once (memory stays bounded on an hour of mocap)
 FIT_ELEMENTS = 1 << 21  # samples fitted at once (frames x channels), so long takes stay in memory
 SLIDE_PASSES = 2  # rounds of moving kept frames to better places, then pruning, after refinement
 SLIDE_CANDIDATES = 8  # places tried for a kept frame between its neighbours
@@ -257,9 +257,10 @@ class Reduction:
             self.original = None
             n_joints = len(influence)
         else:
-            self.original = (self._posed(np.arange(n_frames), self.values) if original is None
-                             else np.asarray(original, dtype=self.values.dtype))
-            n_joints = self.original.shape[1]
+            # without `original` the original poses are posed again where they are needed: an
+            # hour's of them would be as big as the channels
+            self.original = None if original is None else np.asarray(original, dtype=self.values.dtype)
+            n_joints = (self.original if original is not None else positions(self.values[:1], np.arange(1))).shape[1]
         self.sensitivity = (np.ones(n_channels) if sensitivity is None
                             else np.asarray(sensitivity, dtype=np.float64))
         self.influence = (np.ones((n_joints, n_channels), dtype=bool) if influence is None
@@ -474,9 +475,9 @@ class Reduction:
         channels that move the joint most. The kept frames stay. True if the bound holds."""
         if not np.isfinite(tolerance_cm) or tolerance_cm < 0:
             raise ParameterError(f"the channel tolerance must be a length >= 0 cm, not {tolerance_cm}")
-        unbounded = self.errors_cm + tolerance_cm
-        bound = unbounded if max_error_cm is None else self._bound(max_error_cm)
-        bound = np.where(np.isinf(bound), unbounded, bound)
+        bound = self.errors_cm + tolerance_cm  # unbounded: the error before thinning, and the tolerance
+        if max_error_cm is not None:
+            bound = np.where(np.isinf(given := self._bound(max_error_cm)), bound, given)
         self.tolerance = channel_tolerances(self.values, self.sensitivity, tolerance_cm)
         self._rebuild()
         while (self.errors_cm > bound).any():
@@ -666,8 +667,9 @@ class Reduction:
 
     def _update_errors(self):
         rows = np.flatnonzero(self._dirty)
-        if len(rows):
-            self.errors_cm[rows] = self._errors(rows)
+        for lo in range(0, len(rows), ROWS_PER_BATCH):  # an hour's poses are never all in memory
+            part = rows[lo:lo + ROWS_PER_BATCH]
+            self.errors_cm[part] = self._errors(part)
         self._dirty[:] = False
 
     def _errors(self, rows):
@@ -675,22 +677,8 @@ class Reduction:
         if self._positions is None:
             deviation = np.abs(self.fitted[rows] - self.values[rows]) * self.sensitivity
             return deviation @ self.influence.T * 100.0
-        out = np.empty((len(rows), self.original.shape[1]), dtype=self.values.dtype)
-        for lo in range(0, len(rows), ROWS_PER_BATCH):
-            part = rows[lo:lo + ROWS_PER_BATCH]
-            out[lo:lo + len(part)] = joint_errors_cm(self.original[part], self._positions(self.fitted[part], part))
-        return out
-
-    def _posed(self, rows, table):
-        """(N, J, 3) what the rig model poses from `table` on frames `rows`, a batch at a time."""
-        out = None
-        for lo in range(0, len(rows), ROWS_PER_BATCH):
-            part = rows[lo:lo + ROWS_PER_BATCH]
-            posed = self._positions(table[part], part)
-            if out is None:
-                out = np.empty((len(rows),) + posed.shape[1:], dtype=table.dtype)
-            out[lo:lo + len(part)] = posed
-        return out
+        original = self._positions(self.values[rows], rows) if self.original is None else self.original[rows]
+        return joint_errors_cm(original, self._positions(self.fitted[rows], rows))
 
 
 def _has(keys, f):

@@ -169,7 +169,7 @@ def reduce(obj, keyposes=None, in_place=False, max_error_cm=None, n_frames=None,
         def written(fcurves):
             return fcurves if in_place else _copy_action(obj, action, slot, fcurves, first, last)
 
-        reduction, errors, contacts = compression.reduce_action(
+        kept, errors, contacts = compression.reduce_action(
             obj, first, last, keyposes.frames, measure, max_error_cm, n_frames,
             contacts_of if keep_contacts else None, play_original=exact is True, warnings=warnings,
             written=written)
@@ -189,7 +189,7 @@ def reduce(obj, keyposes=None, in_place=False, max_error_cm=None, n_frames=None,
     mean_cm, max_cm = float(errors.mean(dtype=np.float64)), float(errors.max())
     report = {
         "object": obj.name, "action": reduced.name, "source_action": action.name,
-        "frames_kept": [first + f for f in reduction.frames], "keys_before": keys_before,
+        "frames_kept": [first + f for f in kept], "keys_before": keys_before,
         "keys_after": writing.key_count(action_fcurves(*object_action(obj))),
         "mean_error_cm": mean_cm, "max_error_cm": max_cm, "max_error_bound_cm": max_error_cm,
         "contacts": [{"point": c.point, "start": first + c.start, "end": first + c.end} for c in contacts],

@@ -35,7 +35,7 @@ from .sampling import bone_hierarchy
 
 MODEL_MARGIN = 0.01  # the model aims this much (relative) under a bound, for float32 keys
 MAX_MEASURED_ROUNDS = 50  # rounds of write, measure, key more: each only adds keys, so it ends
-MEASURE_WINDOW = 32_768  # frames posed and measured at a time (an hour is 432,000)
+MEASURE_WINDOW = 16_384  # frames posed and measured at a time (an hour is 432,000)
 
 
 @dataclass
@@ -54,7 +54,7 @@ def read_channels(obj, frame_start, frame_end):
     action, slot = object_action(obj)
     fcurves = [fc for fc in action_fcurves(action, slot) if len(fc.keyframe_points)]
     try:
-        model, modelled = fastsample.armature_model(obj, frame_start, frame_end)
+        model, modelled = fastsample.armature_model(obj, frame_start, frame_end, evaluate=False)
         not_exact = None
     except fastsample.NotExact as error:
         model, modelled, not_exact = None, None, error.reason
@@ -140,10 +140,11 @@ def write(channels, reduction, frame_start):
 
 def reduce_action(obj, frame_start, frame_end, frames, measure, max_error_cm=None, n_frames=None,
                   contacts_of=None, play_original=False, warnings=None, written=None):
-    """Reduce the action animating `obj` on frame_start..frame_end: (the Reduction, the joint
-    errors in cm (T, J) of the result as `measure(first, last)` samples it, against the original,
-    the contacts). The keys go to `written(F-curves read)`, the F-curves to write in their place
-    (default: those read, in place), called once the original is read.
+    """Reduce the action animating `obj` on frame_start..frame_end: (the kept frames (indices
+    into the range), the joint errors in cm (T, J) of the result as `measure(first, last)`
+    samples it, against the original, the contacts). The keys go to `written(F-curves read)`,
+    the F-curves to write in their place (default: those read, in place), called once the
+    original is read.
 
     `frames` (indices into the range) are kept, and the starts and ends of the contacts that
     `contacts_of(original Motion)` finds are pinned. With `max_error_cm` the frames are
@@ -162,16 +163,20 @@ def reduce_action(obj, frame_start, frame_end, frames, measure, max_error_cm=Non
     if channels.not_exact:
         warnings.append(f"the error is estimated from the channels while refining ({channels.not_exact}); "
                         "the bound is checked by playing the result")
-    if channels.not_exact or play_original:
-        original = measure(frame_start, frame_end).positions.astype(np.float32)
-    else:
-        original = _model_positions(channels)
-    contacts = contacts_of(_motion(obj, original)) if contacts_of else []
+    # the original's poses: played, or posed by the model again where needed (an hour's are big)
+    played = channels.not_exact or play_original
+    original = measure(frame_start, frame_end).positions.astype(np.float32) if played else None
+    contacts = []
+    if contacts_of:
+        contacts = contacts_of(_motion(obj, _model_positions(channels) if original is None else original))
     if written is not None:
         channels = replace(channels, fcurves=written(channels.fcurves))
     reduction = Reduction(channels.values, channels.positions, frames, channels.sensitivity,
                           channels.influence, pins=contact_pins(contacts),
                           original=None if channels.positions is None else original)
+
+    def original_at(rows):
+        return channels.positions(channels.values[rows], rows) if original is None else original[rows]
     if max_error_cm is not None:
         bound = np.asarray(float(max_error_cm))
         tolerance = CHANNEL_SHARE * float(max_error_cm)
@@ -186,8 +191,19 @@ def reduce_action(obj, frame_start, frame_end, frames, measure, max_error_cm=Non
         reduction.refine(bound * (1.0 - MODEL_MARGIN))
     reduction.thin(tolerance, None if bound is None else bound * (1.0 - MODEL_MARGIN))
     write(channels, reduction, frame_start)
-    errors = _measured_errors(measure, original, frame_start)
-    for _ in range(MAX_MEASURED_ROUNDS if bound is not None else 0):
+    kept = reduction.frames
+    if bound is None:
+        del reduction  # its curves and errors, freed before the take is measured
+        return kept, _measured_errors(measure, original_at, len(channels.values), frame_start), contacts
+    return *_meet_bound(channels, reduction, measure, original_at, bound, frame_start, warnings), contacts
+
+
+def _meet_bound(channels, reduction, measure, original_at, bound, frame_start, warnings):
+    """Measure the written action, key more where it is over the bound, until it is within:
+    (kept frames, measured errors (T, J) in cm)."""
+    n = len(channels.values)
+    errors = _measured_errors(measure, original_at, n, frame_start)
+    for _ in range(MAX_MEASURED_ROUNDS):
         if (errors <= bound).all():
             break
         if not reduction.fix(errors, bound):
@@ -196,18 +212,20 @@ def reduce_action(obj, frame_start, frame_end, frames, measure, max_error_cm=Non
                             "keyed there")
             break
         write(channels, reduction, frame_start)
-        errors = _measured_errors(measure, original, frame_start)
-    return reduction, errors, contacts
+        errors = _measured_errors(measure, original_at, n, frame_start)
+    return reduction.frames, errors
 
 
-def _measured_errors(measure, original, frame_start):
-    """(T, J) cm of what `measure(first, last)` samples against `original` (T, J, 3), a window
-    of MEASURE_WINDOW frames at a time."""
-    errors = np.empty(original.shape[:2], dtype=np.float32)
-    for lo in range(0, len(original), MEASURE_WINDOW):
-        hi = min(len(original), lo + MEASURE_WINDOW)
-        played = measure(frame_start + lo, frame_start + hi - 1)
-        errors[lo:hi] = joint_errors_cm(original[lo:hi], played.positions)
+def _measured_errors(measure, original_at, n_frames, frame_start):
+    """(T, J) cm of what `measure(first, last)` samples against `original_at(rows)` (N, J, 3),
+    a window of MEASURE_WINDOW frames at a time."""
+    errors = None
+    for lo in range(0, n_frames, MEASURE_WINDOW):
+        rows = np.arange(lo, min(n_frames, lo + MEASURE_WINDOW))
+        played = measure(frame_start + lo, frame_start + rows[-1]).positions
+        if errors is None:
+            errors = np.empty((n_frames, played.shape[1]), dtype=np.float32)
+        errors[rows] = joint_errors_cm(original_at(rows), played)
     return errors
 
 

@@ -50,9 +50,10 @@ def sample_fast(obj, frame_start, frame_end):
     return Motion(positions, model.names, model.parents, scene.render.fps / scene.render.fps_base, source)
 
 
-def armature_model(obj, frame_start, frame_end):
+def armature_model(obj, frame_start, frame_end, evaluate=True):
     """(ArmatureModel, channels) of `obj` on frames frame_start..frame_end: the channels are the
-    animated F-curves' values there, {(bone name or None, prop, index): (T,) array}.
+    animated F-curves' values there, {(bone name or None, prop, index): (T,) array} (None
+    without `evaluate`, for a caller that only needs the model and which channels it poses).
 
     Raises NotExact when Blender's result would depend on more than the action.
     """
@@ -65,7 +66,7 @@ def armature_model(obj, frame_start, frame_end):
     _check_scene(obj)
     _check_armature(obj)
     frames = np.arange(frame_start, frame_end + 1, dtype=np.float64)
-    channels = object_channels(obj, frames, bone_names={b.name for b in obj.data.bones})
+    channels = object_channels(obj, frames, bone_names={b.name for b in obj.data.bones}, evaluate=evaluate)
     names, parents = bone_hierarchy(obj)
     bones = [obj.data.bones[n] for n in names]
     pose_bones = [obj.pose.bones[n] for n in names]
@@ -134,10 +135,11 @@ def _check_object(obj, ob):
                             f"influence {anim.action_influence:g})")
 
 
-def object_channels(obj, frames, bone_names=(), ob=None):
+def object_channels(obj, frames, bone_names=(), ob=None, evaluate=True):
     """{(bone name or None, prop, index): values (T,) at `frames`} of the action animating `ob`
     (default `obj`): its own transforms, and the pose bones named in `bone_names`. The values are
-    float32, as Blender keeps the properties the F-curves write (and half the memory of a take)."""
+    float32, as Blender keeps the properties the F-curves write (and half the memory of a take);
+    None without `evaluate` (the curves are checked all the same)."""
     ob = ob or obj
     _check_object(obj, ob)
     action, slot = object_action(ob)
@@ -171,7 +173,7 @@ def object_channels(obj, frames, bone_names=(), ob=None):
             raise NotExact(obj, f"the F-curve {fc.data_path}[{fc.array_index}] has {reason}")
         if np.any(np.diff(keys.co[:, 0]) < 0):
             raise NotExact(obj, f"the F-curve {fc.data_path}[{fc.array_index}] has keys out of order")
-        channels[key] = maps.values(keys).astype(np.float32)  # what Blender stores the value as
+        channels[key] = maps.values(keys).astype(np.float32) if evaluate else None  # as Blender stores it
     return channels
 
 
