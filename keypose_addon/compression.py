@@ -36,6 +36,7 @@ from .sampling import bone_hierarchy
 MODEL_MARGIN = 0.01  # the model aims this much (relative) under a bound, for float32 keys
 MAX_MEASURED_ROUNDS = 50  # rounds of write, measure, key more: each only adds keys, so it ends
 MEASURE_WINDOW = 16_384  # frames posed and measured at a time (an hour is 432,000)
+STORED_POSES = 100_000  # frames up to which the original poses are kept (float32, 37 MB on 31 bones)
 
 
 @dataclass
@@ -163,9 +164,12 @@ def reduce_action(obj, frame_start, frame_end, frames, measure, max_error_cm=Non
     if channels.not_exact:
         warnings.append(f"the error is estimated from the channels while refining ({channels.not_exact}); "
                         "the bound is checked by playing the result")
-    # the original's poses: played, or posed by the model again where needed (an hour's are big)
-    played = channels.not_exact or play_original
-    original = measure(frame_start, frame_end).positions.astype(np.float32) if played else None
+    # the original's poses: played, or posed by the model, kept unless the take is so long
+    # that they had better be posed again where needed
+    if channels.not_exact or play_original:
+        original = measure(frame_start, frame_end).positions.astype(np.float32)
+    else:
+        original = _model_positions(channels) if len(channels.values) <= STORED_POSES else None
     contacts = []
     if contacts_of:
         contacts = contacts_of(_motion(obj, _model_positions(channels) if original is None else original))
