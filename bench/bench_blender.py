@@ -38,7 +38,7 @@ CLIP = "cmu_bvh/cgspeed_max_131_01.bvh"
 CLIP_UNITS = 0.0254 / 0.45  # metres per cgspeed BVH unit
 TARGET_SAMPLER_RATIO = 100.0
 TARGET_HOUR_SECONDS = 15.0
-TARGET_PEAK_BYTES = 4 * 1024 ** 3
+TARGET_PEAK_BYTES = 4 * 10 ** 9  # 4 GB (3.73 GiB), the stricter reading
 TARGET_DECIMATE_RATIO = 20.0
 
 
@@ -207,8 +207,8 @@ def main():
         (f"reduce (max {hour['max_cm']:.1f} cm)", f"{hour['reduce_s']:.1f} s",
          f"FAILED {hour['error'][:200]}" if hour["error"] else ""),
         ("detect + markers + reduce", f"{hour['total_s']:.1f} s", f"target < {TARGET_HOUR_SECONDS:.0f} s"),
-        ("peak memory (ru_maxrss)", f"{hour['peak'] / 1024 ** 3:.2f} GB",
-         f"target < {TARGET_PEAK_BYTES / 1024 ** 3:.0f} GB"),
+        ("peak memory (ru_maxrss)", f"{hour['peak'] / 1e9:.2f} GB",
+         f"target < {TARGET_PEAK_BYTES / 1e9:.0f} GB ({hour['peak'] / 1024 ** 3:.2f} GiB)"),
     ]
     width = max(len(r[0]) for r in rows)
     import bpy as blender

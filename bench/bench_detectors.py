@@ -5,6 +5,8 @@ The motion tiles `core.synth.keypose_motion` with white noise (2 mm) on every jo
 the 31 of a CMU or HDM05 rig. Each method runs once untraced for its time and once under
 tracemalloc for its peak memory (numpy reports its buffers to tracemalloc); the motion itself
 is built before tracing starts. Prints a table and exits 1 if a method misses its target.
+`semantic`, the default, has no target of its own; it is timed because the Blender run of an
+hour (bench_blender.py) detects with it.
 
     python3 bench/bench_detectors.py [--minutes 60]
 """
@@ -25,7 +27,7 @@ from core.synth import keypose_motion  # noqa: E402
 
 FPS = 120.0
 NOISE = 0.002  # metres
-TARGET_SECONDS = {"energy": 0.5, "gong": 0.5, "xiao": 2.0, "assa": 30.0, "uniform": None}
+TARGET_SECONDS = {"energy": 0.5, "gong": 0.5, "xiao": 2.0, "assa": 30.0, "uniform": None, "semantic": None}
 TARGET_PEAK_BYTES = {"assa": 2 * 1024 ** 3}
 # extra joints: name, parent, offset from the parent (metres)
 EXTRA_JOINTS = (
