@@ -572,14 +572,10 @@ class ArmatureModel:
             part = {k: np.asarray(v)[start:stop] for k, v in channels.items()}
             _, heads = self._solver.pose(part, stop - start, heads_only=True)  # (J, n, 3)
             moving = self.object_parent.ndim == 3 or any(key[0] is None for key in part)
-            world = self._object_matrices(part, start, stop - start if moving else 1)
-            if moving:
-                out[start:stop] = heads.transpose(1, 0, 2) @ world[:, :3, :3].transpose(0, 2, 1)
-                out[start:stop] += world[:, None, :3, 3]
-            else:  # one matrix for every frame: a single BLAS product
-                heads = (heads.reshape(-1, 3) @ world[0, :3, :3].T).reshape(heads.shape)
-                heads += world[0, :3, 3]
-                out[start:stop] = heads.transpose(1, 0, 2)
+            world = self._object_matrices(part, start, stop - start if moving else 1)  # (n or 1, 4, 4)
+            for k in range(3):  # world @ head, bone-major to frame-major in the same pass
+                out[start:stop, :, k] = (heads[..., 0] * world[:, k, 0] + heads[..., 1] * world[:, k, 1]
+                                         + heads[..., 2] * world[:, k, 2] + world[:, k, 3]).T
         return out
 
     def pose_matrices(self, channels, n_frames=None):
@@ -715,8 +711,9 @@ class _Solver:
             if usual.size:
                 parent = parents[usual]
                 # parent rotation @ a constant matrix or vector is one BLAS product per bone
-                loc[usual] = _transform(rot[parent], offsets[usual, None, :3, 3]) + loc[parent]
-                flat = rot[parent].reshape(len(usual), 3 * n, 3)
+                parent_rot = rot[parent]
+                loc[usual] = _transform(parent_rot, offsets[usual, None, :3, 3]) + loc[parent]
+                flat = parent_rot.reshape(len(usual), 3 * n, 3)
                 turned = needed[usual] | has_loc[usual]
                 rotscale = (flat[turned] @ offsets[usual[turned], :3, :3]).reshape(-1, n, 3, 3)
                 for k, j in enumerate(usual[turned]):
