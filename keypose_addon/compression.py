@@ -35,7 +35,7 @@ from .sampling import bone_hierarchy
 
 MODEL_MARGIN = 0.01  # the model aims this much (relative) under a bound, for float32 keys
 MAX_MEASURED_ROUNDS = 50  # rounds of write, measure, key more: each only adds keys, so it ends
-MEASURE_WINDOW = 16_384  # frames posed and measured at a time (an hour is 432,000)
+MEASURE_WINDOW = 65_536  # frames posed and measured at a time (an hour is 432,000)
 STORED_POSES = 100_000  # frames up to which the original poses are kept (float32, 37 MB on 31 bones)
 
 

@@ -139,7 +139,8 @@ def object_channels(obj, frames, bone_names=(), ob=None, evaluate=True):
     """{(bone name or None, prop, index): values (T,) at `frames`} of the action animating `ob`
     (default `obj`): its own transforms, and the pose bones named in `bone_names`. The values are
     float32, as Blender keeps the properties the F-curves write (and half the memory of a take);
-    None without `evaluate` (the curves are checked all the same)."""
+    None without `evaluate`, for a caller that evaluates the curves itself (nor are their keys
+    read then: an hour's are 41 million)."""
     ob = ob or obj
     _check_object(obj, ob)
     action, slot = object_action(ob)
@@ -164,6 +165,8 @@ def object_channels(obj, frames, bone_names=(), ob=None, evaluate=True):
             raise NotExact(obj, f"the F-curve {fc.data_path}[{fc.array_index}] is baked to samples")
         if len(fc.keyframe_points):
             animated.append((key, fc))
+    if not evaluate:
+        return {key: None for key, _ in animated}
     maps = TimeMaps(frames)
     channels = {}
     for key, fc in animated:  # one curve's keys in memory at a time
