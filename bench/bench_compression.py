@@ -35,14 +35,15 @@ Targets (exit status 1 if one is missed):
    at least 80 % of (clip, bound) pairs;
 3. within the same max error (1 and 2 cm), our total keys are at most 1.5 times Decimate's
    (ERROR mode), summed over the clips;
-4. ours within 1.25 times the optimal reference, on the short clips, both ways it can be read:
-   (a) frames: the frames ours keeps for a bound, against the fewest that meet it;
-   (b) error: the max error of our frames keyed as the reference keys (every channel on every
-   kept frame, the same fitted curves), against the least max error as many frames can have.
-   The reference keeps the same key poses, as ours must: they are where the motion's meaning
-   is. Against the reference over any frames the figures are printed too. (Ours then spends
-   what the bound leaves by dropping keys from channels, which the reference does not do, so
-   its own max error is not compared: it is near the bound by design.)
+4. ours within 1.25 times the optimal reference, on the short clips:
+   (a) frames: the frames ours keeps for a bound, against the fewest that meet it and keep the
+   same key poses, as ours must (they are where the motion's meaning is);
+   (b) error: at the same total number of keys (the compression), our max error against the
+   least the reference has, with every channel keyed on as many frames as those keys make.
+   Printed as well, not targets: (a) against the reference over any frames, and (c) the max
+   error of our frames keyed as the reference keys (every channel on every kept frame, the same
+   fitted curves) against the least as many frames can have. (c) judges frames chosen for
+   keys that are thinned afterwards as if they were not, so it flatters the reference;
 5. ours at least 20 times faster than Decimate (RATIO, same keys), summed over the clips.
 """
 
@@ -216,7 +217,10 @@ class Bench:
         for bound in BOUNDS:
             kept = [f - first for f in ours[bound]["frames_kept"]]
             k = len(kept)
-            rows[bound] = {"k": k, "ours_cm": reference.error_cm(kept)}  # our frames, keyed as the reference keys
+            same_keys = max(2, ours[bound]["keys"] // channels.values.shape[1])  # frames of every channel
+            rows[bound] = {"k": k, "ours_cm": reference.error_cm(kept),  # our frames, keyed as the reference keys
+                           "same_keys": same_keys,
+                           "same_keys_cm": reference.error_cm(reference.frames(same_keys, "max"))}
             for name, required in (("any", ()), ("keyposes", keyposes.frames)):
                 fewest = reference.fewest(bound, required)
                 rows[bound][name] = {"fewest": len(fewest), "fewest_cm": reference.error_cm(fewest),
@@ -268,6 +272,9 @@ def print_clip(name, r):
             print(f"  optimal ≤{b:g} cm, {label}: fewest {o['fewest']} frames "
                   f"(max {o['fewest_cm'][1]:.2f} cm); best {k} (as many as ours): max {o['at_k_cm'][1]:.2f} cm "
                   f"against ours' {r['optimal'][b]['ours_cm'][1]:.2f} cm, keyed alike")
+        o = r["optimal"][b]
+        print(f"  optimal at ours' {r['ours'][b]['keys']} keys ({o['same_keys']} frames of every channel): "
+              f"max {o['same_keys_cm'][1]:.2f} cm, mean {o['same_keys_cm'][0]:.3f} cm")
     sys.stdout.flush()
 
 
@@ -294,6 +301,7 @@ def report(results):
 
     frames_ratio, error_ratio = optimal_ratios("any")
     frames_kp, error_kp = optimal_ratios("keyposes")
+    same_keys_ratio = [r["ours"][b]["max"] / r["optimal"][b]["same_keys_cm"][1] for r in short for b in BOUNDS]
     speedup = (sum(r["ratio"][b]["seconds"] for r in rs for b in BOUNDS)
                / sum(r["ours"][b]["seconds"] for r in rs for b in BOUNDS))
     checks = [
@@ -305,16 +313,18 @@ def report(results):
         ("same bound: our keys ≤ 1.5 × Decimate's", max(keys_ratio.values()) <= TARGET_KEYS_RATIO,
          ", ".join(f"{b:g} cm: {v:.2f}×" for b, v in keys_ratio.items())),
         optimal_check("optimal (a): our frames ≤ 1.25 × the fewest that keep the key poses", frames_kp),
-        optimal_check("optimal (b): our frames' max error ≤ 1.25 × the least of as many keeping the key poses",
-                      error_kp),
+        optimal_check("optimal (b): at the same total keys, our max error ≤ 1.25 × the reference's",
+                      same_keys_ratio),
         ("≥ 20 × faster than Decimate", speedup >= TARGET_SPEEDUP, f"{speedup:.1f}×"),
     ]
     print()
     for name, ok, detail in checks:
         print(f"{'met ' if ok else 'MISSED'}  {name}: {detail}")
-    for label, ratios in (("(a) frames", frames_ratio), ("(b) max error", error_ratio)):
-        print(f"        against the reference over any frames, {label}: median {np.median(ratios):.2f}×, "
-              f"worst {max(ratios):.2f}×" if short else "")
+    for label, ratios in (("(a) frames, against the reference over any frames", frames_ratio),
+                          ("(c) our frames keyed as the reference keys, max error against the best as many "
+                           "keeping the key poses", error_kp),
+                          ("(c) the same against the best as many over any frames", error_ratio)):
+        print(f"        {label}: median {np.median(ratios):.2f}×, worst {max(ratios):.2f}×" if short else "")
     return [name for name, ok, _ in checks if not ok]
 
 
