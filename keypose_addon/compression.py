@@ -221,28 +221,25 @@ def _meet_bound(channels, reduction, measure, original_at, bound, frame_start, w
 
 
 def _measured_errors(measure, original_at, n_frames, frame_start):
-    """(T, J) cm of what `measure(first, last)` samples against `original_at(rows)` (N, J, 3),
-    a window of MEASURE_WINDOW frames at a time."""
-    errors = None
-    for lo in range(0, n_frames, MEASURE_WINDOW):
-        rows = np.arange(lo, min(n_frames, lo + MEASURE_WINDOW))
-        played = measure(frame_start + lo, frame_start + rows[-1]).positions
-        if errors is None:
-            errors = np.empty((n_frames, played.shape[1]), dtype=np.float32)
-        errors[rows] = joint_errors_cm(original_at(rows), played)
-    return errors
+    """(T, J) cm of what `measure(first, last)` samples against `original_at(rows)` (N, J, 3)."""
+    return _by_window(n_frames, lambda rows: joint_errors_cm(
+        original_at(rows), measure(frame_start + rows[0], frame_start + rows[-1]).positions))
 
 
 def _model_positions(channels):
-    """(T, J, 3) float32: what the model poses from the channels, a window at a time."""
-    n = len(channels.values)
+    """(T, J, 3): what the model poses from the channels."""
+    return _by_window(len(channels.values), lambda rows: channels.positions(channels.values[rows], rows))
+
+
+def _by_window(n_frames, compute):
+    """float32 (T, ...) filled from `compute(rows)` a window of MEASURE_WINDOW frames at a time."""
     out = None
-    for lo in range(0, n, MEASURE_WINDOW):
-        rows = np.arange(lo, min(n, lo + MEASURE_WINDOW))
-        posed = channels.positions(channels.values[rows], rows)
+    for lo in range(0, n_frames, MEASURE_WINDOW):
+        rows = np.arange(lo, min(n_frames, lo + MEASURE_WINDOW))
+        part = compute(rows)
         if out is None:
-            out = np.empty((n,) + posed.shape[1:], dtype=np.float32)
-        out[rows] = posed
+            out = np.empty((n_frames,) + part.shape[1:], dtype=np.float32)
+        out[rows] = part
     return out
 
 
