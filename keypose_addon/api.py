@@ -174,14 +174,15 @@ def reduce(obj, keyposes=None, in_place=False, max_error_cm=None, n_frames=None,
             contacts_of if keep_contacts else None, play_original=exact is True, warnings=warnings,
             written=written)
     except BaseException:
-        playing = object_action(obj)[0]
-        if playing is not action:  # the copy, made here
-            assign_action(obj, action, slot)
-            if playing is not None:
-                bpy.data.actions.remove(playing)
-            action.use_fake_user = fake_user
-        else:
+        if in_place:
             _put_back(action, backup)
+        else:
+            playing = object_action(obj)[0]
+            if playing is not action:  # the copy, made here
+                assign_action(obj, action, slot)
+                if playing is not None:
+                    bpy.data.actions.remove(playing)
+            action.use_fake_user = fake_user
         raise
     reduced = object_action(obj)[0]
     if backup is not None:

@@ -137,6 +137,15 @@ def test_a_failing_operator_changes_nothing(bpy, kp, synthetic, compression, mon
         assert_same(snapshot(bpy, kp), before)
     assert len(written) == 2 and max(written) < keys  # the keys had been cut when it failed
 
+    def fails_reading(*args, **kwargs):
+        raise kp.errors.KeyposeError("injected failure before anything was written")
+
+    monkeypatch.setattr(compression, "read_channels", fails_reading)
+    for in_place in (False, True):
+        with pytest.raises(RuntimeError, match="injected failure before"):
+            bpy.ops.keypose.reduce(in_place=in_place)
+        assert_same(snapshot(bpy, kp), before)
+
 
 def undo_and_redo(bpy, kp, operator, **properties):
     """Run the operator between the undo steps the user interface pushes; undo, compare, redo, compare."""
