@@ -224,8 +224,13 @@ def main():
         ("peak memory", hour["peak"] < TARGET_PEAK_BYTES),
         ("reduce vs decimate", decimate_ratio >= TARGET_DECIMATE_RATIO),
     ) if not ok]
+    finish(missed)
+
+
+def finish(missed):
+    """Say which targets were missed, and exit 1 if any was."""
     if missed:
-        print("MISSED:", ", ".join(missed))
+        print("MISSED:", "; ".join(missed))
         sys.exit(1)
     print("all targets met")
 

@@ -58,7 +58,7 @@ import time
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-from bench_blender import PACKAGE, graph_editor, install_extension  # noqa: E402
+from bench_blender import PACKAGE, finish, graph_editor, install_extension  # noqa: E402
 
 HDM05_CLASSES = ("depositFloorR", "elbowToKnee1RepsLelbowStart", "grabHighR", "hopBothLegs1hops",
                  "jogLeftCircle4StepsRstart", "kickLFront1Reps", "lieDownFloor",
@@ -323,8 +323,8 @@ def report(results):
     for label, ratios in (("(a) frames, against the reference over any frames", frames_ratio),
                           ("(c) our frames keyed as the reference keys, max error against the best as many "
                            "keeping the key poses", error_kp),
-                          ("(c) the same against the best as many over any frames", error_ratio)):
-        print(f"        {label}: median {np.median(ratios):.2f}×, worst {max(ratios):.2f}×" if short else "")
+                          ("(c) the same against the best as many over any frames", error_ratio)) if short else ():
+        print(f"        {label}: median {np.median(ratios):.2f}×, worst {max(ratios):.2f}×")
     return [name for name, ok, _ in checks if not ok]
 
 
@@ -351,11 +351,7 @@ def main():
     finally:
         shutil.rmtree(user, ignore_errors=True)
     print(f"\n{len(results)} clips")
-    missed = report(results)
-    if missed:
-        print("MISSED:", "; ".join(missed))
-        sys.exit(1)
-    print("all targets met")
+    finish(report(results))
 
 
 if __name__ == "__main__":

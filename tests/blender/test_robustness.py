@@ -130,21 +130,21 @@ def test_a_failing_operator_changes_nothing(bpy, kp, synthetic, compression, mon
         written.append(kp.writing.key_count(kp.actions.action_fcurves(*kp.actions.object_action(armature))))
         raise kp.errors.KeyposeError("injected failure after the keys were written")
 
+    def reduce_fails_and_changes_nothing(words):
+        for in_place in (False, True):
+            with pytest.raises(RuntimeError, match=words):
+                bpy.ops.keypose.reduce(in_place=in_place)
+            assert_same(snapshot(bpy, kp), before)
+
     monkeypatch.setattr(compression, "reduce_action", fails_after_writing)
-    for in_place in (False, True):
-        with pytest.raises(RuntimeError, match="injected failure"):
-            bpy.ops.keypose.reduce(in_place=in_place)
-        assert_same(snapshot(bpy, kp), before)
+    reduce_fails_and_changes_nothing("injected failure after")
     assert len(written) == 2 and max(written) < keys  # the keys had been cut when it failed
 
     def fails_reading(*args, **kwargs):
         raise kp.errors.KeyposeError("injected failure before anything was written")
 
     monkeypatch.setattr(compression, "read_channels", fails_reading)
-    for in_place in (False, True):
-        with pytest.raises(RuntimeError, match="injected failure before"):
-            bpy.ops.keypose.reduce(in_place=in_place)
-        assert_same(snapshot(bpy, kp), before)
+    reduce_fails_and_changes_nothing("injected failure before")
 
 
 def undo_and_redo(bpy, kp, operator, **properties):
