@@ -710,7 +710,7 @@ class _Solver:
         for usual, other in self.levels:
             if usual.size:
                 parent = parents[usual]
-                # parent rotation @ a constant matrix or vector is one BLAS product per bone
+                # parent rotation @ a constant vector: broadcast products; @ a constant matrix: a BLAS product
                 parent_rot = rot[parent]
                 loc[usual] = _transform(parent_rot, offsets[usual, None, :3, 3]) + loc[parent]
                 flat = parent_rot.reshape(len(usual), 3 * n, 3)

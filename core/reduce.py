@@ -235,7 +235,8 @@ class Reduction:
     sensitivity (C,): metres a joint moves per unit of the channel at most (0: moves none).
     influence (J, C) bool: the channels that move each joint (its own and its ancestors').
     pins: (frame, joint) pairs that get a key on every channel moving the joint (contacts).
-    original: the positions that `positions(values)` gives, where the caller has them already.
+    original: the positions that `positions(values)` gives, where the caller has them already
+    (without them they are posed again wherever an error is measured).
 
     It starts with every channel keyed on every kept frame (where it deviates at all there):
     `refine` or `grow_to` choose the frames so, then `thin` takes each channel's keys off the
