@@ -61,5 +61,10 @@ def reconstruction_error_cm(original, reduced):
         raise MotionError(f"cannot compare motions of shapes {a.shape} and {b.shape}")
     if a.size == 0:
         return 0.0, 0.0
-    d = np.linalg.norm(a - b, axis=2) * 100.0
+    d = joint_errors_cm(a, b)
     return float(d.mean()), float(d.max())
+
+
+def joint_errors_cm(original, reduced):
+    """(T, J) distance in cm between two (T, J, 3) position arrays in metres."""
+    return np.linalg.norm(np.asarray(reduced) - np.asarray(original), axis=-1) * 100.0

@@ -45,6 +45,7 @@ from functools import lru_cache
 import numpy as np
 
 from .errors import MappingError, ParameterError
+from .metrics import joint_errors_cm
 from .skeleton import body_size, map_body_points
 
 DEFAULT_TOLERANCE_CM = 0.25  # joint motion a channel may skip a kept frame for, without a bound
@@ -732,7 +733,7 @@ class OptimalReference:
             fitted = np.einsum("ik,skc->sic", smoother, self.values[windows])
             rows = windows[:, 1:n].ravel()
             posed = self._positions(fitted.reshape(len(rows), -1), rows)
-            error = np.linalg.norm(posed - self.original[rows], axis=2).reshape(len(first), -1) * 100.0
+            error = joint_errors_cm(self.original[rows], posed).reshape(len(first), -1)
             self.worst[first, n] = error.max(axis=1)
             self.total[first, n] = error.sum(axis=1)
 
@@ -748,7 +749,7 @@ class OptimalReference:
         """(mean, max) error of keys on every channel at `frames`."""
         frames = sorted(set(int(f) for f in frames) | {0, len(self.values) - 1})
         posed = self._positions(fit_all(self.values, frames), np.arange(len(self.values)))
-        error = np.linalg.norm(posed - self.original, axis=2) * 100.0
+        error = joint_errors_cm(self.original, posed)
         return float(error.mean()), float(error.max())
 
     def _solve(self, objective, required, n_frames=None, bound=None):
@@ -844,11 +845,6 @@ def _runs(mask, gap, min_length):
         else:
             merged.append(run)
     return [(int(s), int(e)) for s, e in merged if e - s + 1 >= min_length]
-
-
-def joint_errors_cm(original, reduced):
-    """(T, J) distance in cm between two (T, J, 3) position arrays in metres."""
-    return np.linalg.norm(np.asarray(reduced) - np.asarray(original), axis=-1) * 100.0
 
 
 def contact_pins(contacts):

@@ -18,6 +18,7 @@ from dataclasses import dataclass, replace
 import bpy
 import numpy as np
 
+from ..core.metrics import joint_errors_cm
 from ..core.motion import Motion
 from ..core.posefk import BONE_PROPS, OBJECT_PROPS, PROP_SIZES
 from ..core.reduce import (
@@ -27,7 +28,6 @@ from ..core.reduce import (
     Reduction,
     contact_bound,
     contact_pins,
-    joint_errors_cm,
 )
 from . import fastsample, writing
 from .actions import action_fcurves, object_action

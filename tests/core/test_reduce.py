@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from core.errors import MappingError, ParameterError
+from core.metrics import joint_errors_cm
 from core.motion import Motion, forward_kinematics
 from core.posefk import BEZIER, FCurveKeys, evaluate_fcurve
 from core.reduce import (
@@ -23,7 +24,6 @@ from core.reduce import (
     find_contacts,
     fit_all,
     fit_segment,
-    joint_errors_cm,
 )
 from core.rotations import euler_matrix
 from core.synth import keypose_rig
