@@ -346,7 +346,7 @@ def _bracketed_newton(c, t, iterations):
 # Rotations, vectorised over leading axes, exactly as Blender converts them
 
 
-def quaternion_matrix(q):
+def quaternion_matrix(q, dtype=np.float64):
     """(..., 3, 3) of quaternions (..., 4) = (w, x, y, z), normalised first as Blender does (a
     zero quaternion becomes (0, 1, 0, 0), as normalize_qt makes it)."""
     q = np.asarray(q, dtype=np.float64)
@@ -356,11 +356,16 @@ def quaternion_matrix(q):
     q = np.where(zero[..., None], np.array([0.0, 1.0, 0.0, 0.0]), q)
     w, x, y, z = np.moveaxis(q, -1, 0)
     xx, yy, zz, xy, xz, yz, wx, wy, wz = x * x, y * y, z * z, x * y, x * z, y * z, w * x, w * y, w * z
-    m = np.empty(q.shape[:-1] + (3, 3))
-    m[..., 0, 0], m[..., 0, 1], m[..., 0, 2] = 1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy)
-    m[..., 1, 0], m[..., 1, 1], m[..., 1, 2] = 2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx)
-    m[..., 2, 0], m[..., 2, 1], m[..., 2, 2] = 2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy)
-    return m
+    m = np.empty((3, 3) + q.shape[:-1], dtype)
+    m[0, 0], m[0, 1], m[0, 2] = 1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy)
+    m[1, 0], m[1, 1], m[1, 2] = 2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx)
+    m[2, 0], m[2, 1], m[2, 2] = 2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy)
+    return _matrix_axes_last(m)
+
+
+def _matrix_axes_last(m):
+    """(3, 3, ...) entries-first (each entry a contiguous array, cheap to fill) as (..., 3, 3)."""
+    return np.moveaxis(m, (0, 1), (-2, -1))
 
 
 # Blender's RotOrderInfo: the axes (i, j, k) of each order and its parity
@@ -368,21 +373,23 @@ EULER_AXES = {"XYZ": ((0, 1, 2), False), "XZY": ((0, 2, 1), True), "YXZ": ((1, 0
               "YZX": ((1, 2, 0), False), "ZXY": ((2, 0, 1), False), "ZYX": ((2, 1, 0), True)}
 
 
-def euler_matrix_blender(angles, order="XYZ"):
+def euler_matrix_blender(angles, order="XYZ", dtype=np.float64):
     """(..., 3, 3) of Blender Euler angles (..., 3) indexed X, Y, Z; `order` is the order the axes
     apply in, so 'XYZ' is Rz @ Ry @ Rx. Blender's eulO_to_mat3, with sine and cosine in float32
     (numpy's are vectorised there; Blender keeps the matrix in float32 anyway)."""
     (i, j, k), parity = EULER_AXES[order]
-    a = np.asarray(angles, dtype=np.float32) * np.float32(-1.0 if parity else 1.0)
-    ti, tj, th = a[..., i], a[..., j], a[..., k]
-    ci, cj, ch = np.cos(ti), np.cos(tj), np.cos(th)
-    si, sj, sh = np.sin(ti), np.sin(tj), np.sin(th)
+    a = np.moveaxis(np.asarray(angles, dtype=np.float32), -1, 0)
+    if parity:
+        a = -a
+    cos, sin = np.cos(a), np.sin(a)
+    ci, cj, ch = cos[i], cos[j], cos[k]
+    si, sj, sh = sin[i], sin[j], sin[k]
     cc, cs, sc, ss = ci * ch, ci * sh, si * ch, si * sh
-    m = np.empty(a.shape[:-1] + (3, 3))
-    m[..., i, i], m[..., i, j], m[..., i, k] = cj * ch, sj * sc - cs, sj * cc + ss
-    m[..., j, i], m[..., j, j], m[..., j, k] = cj * sh, sj * ss + cc, sj * cs - sc
-    m[..., k, i], m[..., k, j], m[..., k, k] = -sj, cj * si, cj * ci
-    return m
+    m = np.empty((3, 3) + a.shape[1:], dtype)
+    m[i, i], m[i, j], m[i, k] = cj * ch, sj * sc - cs, sj * cc + ss
+    m[j, i], m[j, j], m[j, k] = cj * sh, sj * ss + cc, sj * cs - sc
+    m[k, i], m[k, j], m[k, k] = -sj, cj * si, cj * ci
+    return _matrix_axes_last(m)
 
 
 def axis_angle_matrix(values):
@@ -402,14 +409,14 @@ def axis_angle_matrix(values):
     return np.where(zero[..., None, None], np.eye(3), m)
 
 
-def rotation_matrix(mode, values):
+def rotation_matrix(mode, values, dtype=np.float64):
     """(..., 3, 3) of a rotation mode's values: (..., 4) quaternion or axis-angle, (..., 3) Euler."""
     if mode == "QUATERNION":
-        return quaternion_matrix(values)
+        return quaternion_matrix(values, dtype)
     if mode == "AXIS_ANGLE":
-        return axis_angle_matrix(values)
+        return axis_angle_matrix(values).astype(dtype, copy=False)
     if mode in EULER_ORDERS:
-        return euler_matrix_blender(values, mode)
+        return euler_matrix_blender(values, mode, dtype)
     raise MotionError(f"unknown rotation mode {mode!r}")
 
 
@@ -573,6 +580,10 @@ class ArmatureModel:
             _, heads = self._solver.pose(part, stop - start, heads_only=True)  # (J, n, 3)
             moving = self.object_parent.ndim == 3 or any(key[0] is None for key in part)
             world = self._object_matrices(part, start, stop - start if moving else 1)  # (n or 1, 4, 4)
+            if not moving:  # one BLAS product, then bone-major to frame-major
+                posed = heads.reshape(-1, 3) @ world[0, :3, :3].T.astype(np.float32) + world[0, :3, 3]
+                out[start:stop] = posed.reshape(heads.shape).transpose(1, 0, 2)
+                continue
             for k in range(3):  # world @ head, bone-major to frame-major in the same pass
                 out[start:stop, :, k] = (heads[..., 0] * world[:, k, 0] + heads[..., 1] * world[:, k, 1]
                                          + heads[..., 2] * world[:, k, 2] + world[:, k, 3]).T
@@ -630,7 +641,7 @@ class _Solver:
         offsets[child, :3, :3] = parent_rot @ rest[child, :3, :3]
         offset = rest[child, :3, 3] - rest[parents[child], :3, 3]
         offsets[child, :3, 3] = _transform(parent_rot, offset)
-        self.offsets = offsets
+        self.offsets, self.offsets32 = offsets, offsets.astype(np.float32)
         self.static = {prop: np.array([[model.static.get((name, prop, i), DEFAULTS[prop][i])
                                         for i in range(PROP_SIZES[prop])] for name in names],
                                       dtype=np.float64).reshape(-1, PROP_SIZES[prop])
@@ -658,22 +669,19 @@ class _Solver:
     def local(self, channels, n):
         """The pose bones' own matrices, bone-major: rotation @ scale (J, n, 3, 3), and
         (bones, their locations (len(bones), n, 3)) for the bones with a location (connected
-        bones have none: Blender ignores it)."""
+        bones have none: Blender ignores it). float32, as Blender keeps them."""
         by_prop = {}  # prop -> [(bone index or group position, component, values)]
         for (bone, prop, i), values in channels.items():
             slot = self.slot.get(bone)
             if slot is not None and prop in BONE_PROPS:
                 by_prop.setdefault(prop, []).append((slot, i, values))
         n_bones = len(self.parents)
-        rot = np.empty((n_bones, n, 3, 3))
+        rot = np.empty((n_bones, n, 3, 3), np.float32)
         for mode, bones in self.groups.items():
             prop = rotation_prop(mode)
             values = self._filled(prop, bones, n, [(pos, i, v) for (m, pos, _), i, v in by_prop.get(prop, ())
                                                    if m == mode])
-            if len(bones) == n_bones:
-                rot = rotation_matrix(mode, values)
-            else:
-                rot[bones] = rotation_matrix(mode, values)
+            rot[bones if len(bones) < n_bones else slice(None)] = rotation_matrix(mode, values, np.float32)
         everyone = np.arange(n_bones)
         if "scale" in by_prop or np.any(self.static["scale"] != 1.0):
             scale = self._filled("scale", everyone, n,
@@ -688,39 +696,40 @@ class _Solver:
         return rot, (loc_bones, loc)
 
     def _filled(self, prop, bones, n, animated):
-        """(len(bones), n, size) of a property: the static values, then the animated channels."""
-        values = np.empty((len(bones), n, PROP_SIZES[prop]))
-        values[:] = self.static[prop][bones][:, None, :]
+        """(len(bones), n, size) float32 of a property: the static values, then the animated
+        channels. Laid out components first, so that each component is one contiguous row."""
+        values = np.empty((PROP_SIZES[prop], len(bones), n), np.float32)
+        values[:] = self.static[prop][bones].T[:, :, None]
         for position, i, curve in animated:
-            values[position, :, i] = curve
-        return values
+            values[i, position] = curve
+        return np.moveaxis(values, 0, -1)
 
     def pose(self, channels, n, heads_only=False):
-        """(pose rotation-scale (J, n, 3, 3), heads (J, n, 3)) in armature space, bone-major. With
-        `heads_only` the rotation of bones without children is left uncomputed.
+        """(pose rotation-scale (J, n, 3, 3), heads (J, n, 3)) in armature space, bone-major,
+        float32 (as Blender poses). With `heads_only` the rotation of bones without children is
+        left uncomputed.
 
         A usual bone's pose is its parent's pose @ offset @ its own matrix; the offset @ own
         part is computed for all bones at once, then one level of the hierarchy at a time."""
         chan_rot, (loc_bones, chan_loc) = self.local(channels, n)
-        offsets, parents = self.offsets, self.parents
+        offsets, parents = self.offsets32, self.parents
         own_loc = dict(zip(loc_bones.tolist(), range(len(loc_bones)), strict=True))
         has_loc = np.isin(np.arange(len(parents)), loc_bones)
         needed = self.has_children | (not heads_only)
-        rot, loc = np.empty(chan_rot.shape), np.empty((len(parents), n, 3))
+        rot, loc = np.empty(chan_rot.shape, np.float32), np.empty((len(parents), n, 3), np.float32)
         for usual, other in self.levels:
             if usual.size:
-                parent = parents[usual]
-                # parent rotation @ a constant vector: broadcast products; @ a constant matrix: a BLAS product
-                parent_rot = rot[parent]
-                loc[usual] = _transform(parent_rot, offsets[usual, None, :3, 3]) + loc[parent]
-                flat = parent_rot.reshape(len(usual), 3 * n, 3)
-                turned = needed[usual] | has_loc[usual]
-                rotscale = (flat[turned] @ offsets[usual[turned], :3, :3]).reshape(-1, n, 3, 3)
-                for k, j in enumerate(usual[turned]):
-                    if needed[j]:
-                        rot[j] = rotscale[k] @ chan_rot[j]
-                    if has_loc[j]:
-                        loc[j] += _transform(rotscale[k], chan_loc[own_loc[j]])
+                # parent rotation @ a constant vector: broadcast products; @ a constant matrix: a
+                # BLAS product; then @ the bones' own matrices, the level's bones in one product
+                loc[usual] = _transform(rot[parents[usual]], offsets[usual, None, :3, 3]) + loc[parents[usual]]
+                turned = usual[needed[usual] | has_loc[usual]]
+                flat = rot[parents[turned]].reshape(len(turned), 3 * n, 3)
+                rotscale = (flat @ offsets[turned, :3, :3]).reshape(-1, n, 3, 3)
+                wanted = needed[turned]
+                rot[turned[wanted]] = rotscale[wanted] @ chan_rot[turned[wanted]]
+                for k in np.flatnonzero(has_loc[turned]):
+                    j = turned[k]
+                    loc[j] += _transform(rotscale[k], chan_loc[own_loc[j]])
             for j in other:
                 own = chan_loc[own_loc[j]] if j in own_loc else np.zeros((n, 3))
                 parent = None if parents[j] < 0 else _affine(rot[parents[j]], loc[parents[j]])

@@ -154,6 +154,7 @@ def test_euler_orders_apply_their_axes_first_to_last(order):
 REST_HEADS = np.array([[0.0, 0, 1], [0.1, 0.0, 1.5], [0.1, 0.1, 2.0], [0.4, 0.0, 1.6], [0.0, 0.1, 0.5]])
 PARENTS = (-1, 0, 1, 1, 0)
 NAMES = ("root", "spine", "head", "arm", "leg")
+FLOAT32_ATOL = 1e-6  # metres: the pose is solved in float32 (as Blender solves it) on a 2 m rig
 
 
 def rest_matrices():
@@ -204,9 +205,9 @@ def test_rest_pose_puts_every_head_at_its_rest_head():
 def test_usual_bones_follow_forward_kinematics_written_out():
     arm, channels = model(), random_channels(6, 8)
     poses = arm.pose_matrices(channels)
-    for frame in range(6):
-        assert np.allclose(poses[frame], hand_fk(arm.rest, channels, 6, frame))
-    assert np.allclose(arm.positions(channels), poses[:, :, :3, 3])
+    for frame in range(6):  # posed in float32, as Blender does
+        assert np.allclose(poses[frame], hand_fk(arm.rest, channels, 6, frame), atol=FLOAT32_ATOL)
+    assert np.allclose(arm.positions(channels), poses[:, :, :3, 3], atol=FLOAT32_ATOL)
 
 
 def test_frames_are_solved_in_chunks_alike(monkeypatch):
