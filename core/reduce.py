@@ -85,11 +85,21 @@ def _segment_operators(n):
     return _build_segment_operators(n)
 
 
-def _bernstein(n):
-    """(n+1, 4) the cubic Bernstein basis on the n+1 frames of a segment."""
-    s = np.arange(n + 1) / n
+def _bernstein(n, frames=None):
+    """(n+1, 4) the cubic Bernstein basis on the n+1 frames of a segment (or on `frames` of it)."""
+    return _bernstein_rows(n, np.arange(n + 1) if frames is None else frames).T
+
+
+def _bernstein_rows(n, frames):
+    """(4, len(frames)) the cubic Bernstein basis on `frames` of a segment n frames long, by rows."""
+    s = np.asarray(frames) / n
     u = 1.0 - s
-    return np.stack([u ** 3, 3 * s * u * u, 3 * s * s * u, s ** 3], axis=1)
+    rows = np.empty((4, len(s)))
+    np.multiply(u * u, u, out=rows[0])
+    np.multiply(3 * s * u, u, out=rows[1])
+    np.multiply(3 * s * s, u, out=rows[2])
+    np.multiply(s * s, s, out=rows[3])
+    return rows
 
 
 def _inverse_2x2(m):
@@ -117,19 +127,22 @@ def fit_segment(samples):
     """The curve (n+1,) or (n+1, C) fitted to `samples` of that shape between its first and
     last, and its four control values (4,) or (4, C)."""
     n = len(samples) - 1
+    ctrl = segment_controls(samples)
+    return (segment_operators(n)[0] if n <= CACHED_SEGMENT else _bernstein(n)) @ ctrl, ctrl
+
+
+def segment_controls(samples):
+    """The four control values (4,) or (4, C) of the curve `fit_segment` fits to `samples`."""
+    n = len(samples) - 1
     if n <= CACHED_SEGMENT:
-        basis, controls = segment_operators(n)
-        ctrl = controls @ samples
-        return basis @ ctrl, ctrl
-    # a long segment: the same least squares, without an (n+1)-wide operator
-    basis = _bernstein(n)
-    inner = basis[1:n, 1:3]
-    ends = samples[[0, n]]
-    straight = STRAIGHT @ ends
-    residual = samples[1:n] - basis[1:n][:, [0, 3]] @ ends - inner @ straight
-    handles = straight + _inverse_2x2(inner.T @ inner) @ (inner.T @ residual)
-    ctrl = np.concatenate([ends[:1], handles, ends[1:]])
-    return basis @ ctrl, ctrl
+        return segment_operators(n)[1] @ samples
+    # a long segment: the same least squares, the normal equations of the inner handles
+    # (what the samples between the keys ask of them, less the keys' share) in one pass
+    inner = _bernstein_rows(n, np.arange(1, n))
+    ends = np.asarray(samples[[0, n]], dtype=np.float64)
+    gram, keys = inner[1:3] @ inner[1:3].T, inner[1:3] @ inner[[0, 3]].T
+    handles = _inverse_2x2(gram) @ (inner[1:3] @ samples[1:n] - keys @ ends)
+    return np.concatenate([ends[:1], handles, ends[1:]])
 
 
 def fit_all(values, frames):
@@ -300,13 +313,8 @@ class Reduction:
         alike = {}  # channels with the same keys are fitted together
         for c, keys in enumerate(self.keys):
             alike.setdefault(tuple(keys), []).append(c)
-        groups = []
-        for keys, channels in alike.items():
-            channels = np.array(channels)
-            for a, b in zip(keys[:-1], keys[1:], strict=True):
-                self._fit(channels, a, b)
-                groups.append((a, b, channels))
-        self._settle(groups)
+        self._settle([(a, b, np.array(channels), False) for keys, channels in alike.items()
+                      for a, b in zip(keys[:-1], keys[1:], strict=True)])
         self._update_errors()
 
     # -- results
@@ -540,14 +548,15 @@ class Reduction:
         return True
 
     def _segments_at(self, frames):
-        """[(a, b, channels)]: the channels' segments a..b that hold `frames` (strictly inside)."""
+        """[(a, b, channels, True)]: the channels' (fitted) segments a..b that hold `frames`
+        (strictly inside)."""
         found = {}
         for c, keys in enumerate(self.keys):
             for f in frames:
                 k = bisect.bisect_right(keys, f)
                 if keys[k - 1] != f:
                     found.setdefault((keys[k - 1], keys[k]), set()).add(c)
-        return [(a, b, np.array(sorted(channels))) for (a, b), channels in found.items()]
+        return [(a, b, np.array(sorted(channels)), True) for (a, b), channels in found.items()]
 
     def _try_remove(self, frames, bound):
         """Remove each kept frame of `frames` (whose curves must not overlap) with every
@@ -610,17 +619,14 @@ class Reduction:
             a = keys[bisect.bisect_right(keys, f) - 1]
             b = self._segments[c][a][0]
             channel = np.array([c])
-            self._split(channel, a, f, b)
-            self._settle([(a, f, channel), (f, b, channel)])
+            self._settle(self._halves(channel, a, f, b))
         return True
 
     # -- channel curves
 
     def _fit(self, channels, a, b):
         """Fit the segment a..b of `channels` (index array) and remember it for each of them."""
-        step = max(1, FIT_ELEMENTS // (b - a + 1))  # long segments a few channels at a time
-        for lo in range(0, len(channels), step):
-            group = channels[lo:lo + step]
+        for group in self._fit_groups(channels, a, b):
             samples = self.values[a:b + 1, group]
             curve, ctrl = fit_segment(samples)
             self.fitted[a:b + 1, group] = curve
@@ -632,29 +638,49 @@ class Reduction:
                 self._segments[c][a] = (b, inner1, inner2, d, w)
         self._dirty[a:b + 1] = True
 
-    def _split(self, channels, a, f, b):
-        """Key `channels` at f, inside their segment a..b."""
-        for c in channels:
-            bisect.insort(self.keys[c], f)
-        self._fit(channels, a, f)
-        self._fit(channels, f, b)
+    def _deviates_at(self, channels, a, b, frames):
+        """Which of `channels` (bool per channel), fitted on a..b, deviate more than their
+        tolerance on `frames`: then they do on the segment, which need not be fitted to know."""
+        basis = _bernstein(b - a, frames - a)
+        over = []
+        for group in self._fit_groups(channels, a, b):
+            curve = basis @ segment_controls(self.values[a:b + 1, group])
+            over.append((np.abs(curve - self.values[frames][:, group]) > self.tolerance[group]).any(axis=0))
+        return np.concatenate(over)
 
-    def _settle(self, groups):
-        """Split segments (a, b, channels) and their halves at the kept frame nearest each
+    @staticmethod
+    def _fit_groups(channels, a, b):
+        """`channels` in groups small enough to fit a..b at once (long segments: a few at a time)."""
+        step = max(1, FIT_ELEMENTS // (b - a + 1))
+        return [channels[lo:lo + step] for lo in range(0, len(channels), step)]
+
+    def _settle(self, stack):
+        """Split segments (a, b, channels, fitted) and their halves at the kept frame nearest each
         channel's largest deviation, while it deviates more than the channel's tolerance.
 
         Among more than BALANCED_SPLIT kept frames every channel splits at the middle one: a
         long take is then split in log levels, with all its channels fitted together, not
-        peeled a frame at a time."""
-        stack = list(groups)
+        peeled a frame at a time. Segments not yet `fitted` are fitted here; those that
+        are to be split at the middle are first tried on their kept frames alone, and the
+        channels that deviate too far there are split without a fit of every frame."""
+        stack = list(stack)
         while stack:
-            a, b, channels = stack.pop()
+            a, b, channels, fitted = stack.pop()
+            lo, hi = bisect.bisect_right(self._kept, a), bisect.bisect_left(self._kept, b)
+            inside = np.array(self._kept[lo:hi])
+            if not fitted:
+                over = (self._deviates_at(channels, a, b, inside) if len(inside) > BALANCED_SPLIT
+                        else np.zeros(len(channels), dtype=bool))
+                if not over.all():
+                    self._fit(channels[~over], a, b)
+                    stack.append((a, b, channels[~over], True))
+                if over.any():
+                    stack += self._halves(channels[over], a, int(inside[len(inside) // 2]), b)
+                continue
             deviation = np.array([self._segments[c][a][3] for c in channels])
             channels = channels[deviation > self.tolerance[channels]]
-            lo, hi = bisect.bisect_right(self._kept, a), bisect.bisect_left(self._kept, b)
             if not len(channels) or lo == hi:
                 continue  # within tolerance, or no kept frame inside
-            inside = np.array(self._kept[lo:hi])
             worst = np.array([self._segments[c][a][4] for c in channels])
             k = np.searchsorted(inside, worst)
             before, after = np.maximum(k - 1, 0), np.minimum(k, len(inside) - 1)
@@ -663,9 +689,13 @@ class Reduction:
                 nearest[:] = len(inside) // 2
             split = inside[nearest]
             for f in np.unique(split).tolist():
-                group = channels[split == f]
-                self._split(group, a, f, b)
-                stack += [(a, f, group), (f, b, group)]
+                stack += self._halves(channels[split == f], a, f, b)
+
+    def _halves(self, channels, a, f, b):
+        """Key `channels` at f inside their segment a..b: its two halves, still to fit."""
+        for c in channels:
+            bisect.insort(self.keys[c], f)
+        return [(a, f, channels, False), (f, b, channels, False)]
 
     def _update_errors(self):
         rows = np.flatnonzero(self._dirty)

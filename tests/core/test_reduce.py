@@ -98,6 +98,16 @@ def test_a_segment_reproduces_any_cubic():
     assert controls.shape == (4, 2) and np.allclose(controls[[0, 3]], cubic[[0, -1]])
 
 
+def test_long_segments_are_fitted_as_short_ones(monkeypatch):
+    """Past CACHED_SEGMENT the fit solves the normal equations in one pass, not with an
+    operator: the same least squares, to rounding."""
+    samples = np.cumsum(np.random.default_rng(3).normal(size=(301, 4)), axis=0)
+    with_operator = fit_segment(samples)
+    monkeypatch.setattr("core.reduce.CACHED_SEGMENT", 100)
+    for mine, theirs in zip(fit_segment(samples), with_operator, strict=True):
+        assert np.abs(mine - theirs).max() < 1e-9 * np.abs(samples).max()
+
+
 def test_fitted_curves_are_what_blender_plays(performer):
     frames = np.array([0, 7, 8, 10, 60, 200, len(performer.values) - 1])  # gaps of 1, 2 and long ones
     fitted = fit_all(performer.values, frames)
