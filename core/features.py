@@ -149,15 +149,13 @@ def assa_aspects(motion, root, size):
     yield np.abs(velocities(angles, motion.fps))
 
 
-def running_extreme(signal, width, op, backward=False):
-    """op (np.minimum or np.maximum) of each column over [t-width, t], or [t, t+width] backward.
+def running_extreme(signal, width, op):
+    """op (np.minimum or np.maximum) of each column over [t-width, t].
 
     Van Herk / Gil-Werman: blocks of width+1 frames with prefix and suffix accumulations, so
     the cost is O(T) whatever the width. Windows are cut at the ends.
     """
     x = np.asarray(signal, dtype=np.float64)
-    if backward:
-        return running_extreme(x[::-1], width, op)[::-1]
     t, size = x.shape[0], width + 1
     fill = np.inf if op is np.minimum else -np.inf
     blocks = -(-(t + width) // size)
@@ -170,6 +168,15 @@ def running_extreme(signal, width, op, backward=False):
     return op(suffix[:t], prefix[width:width + t])
 
 
+def running_extremes(signal, width, op):
+    """(op over [t-width, t], op over [t, t+width]), both cut at the ends, from one running pass:
+    the window after t is the window before t + width, on the signal padded past its end."""
+    x = np.asarray(signal, dtype=np.float64)
+    fill = np.inf if op is np.minimum else -np.inf
+    before = running_extreme(np.concatenate([x, np.full((width,) + x.shape[1:], fill)]), width, op)
+    return before[:len(x)], before[width:]
+
+
 def extremality(signal, width, strict=False):
     """How far each value stands out as a local extremum within ±width frames, per column.
 
@@ -178,8 +185,8 @@ def extremality(signal, width, strict=False):
     prominence of the extremum at its own frame, so a broad extreme counts as well as a sharp one.
     """
     x = np.asarray(signal, dtype=np.float64)
-    lo_l, lo_r = running_extreme(x, width, np.minimum), running_extreme(x, width, np.minimum, backward=True)
-    hi_l, hi_r = running_extreme(x, width, np.maximum), running_extreme(x, width, np.maximum, backward=True)
+    lo_l, lo_r = running_extremes(x, width, np.minimum)
+    hi_l, hi_r = running_extremes(x, width, np.maximum)
     over_min = np.minimum(x - lo_l, x - lo_r)
     under_max = np.minimum(hi_l - x, hi_r - x)
     if strict:

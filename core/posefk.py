@@ -85,7 +85,7 @@ class FCurveKeys:
 
     def needs_details(self, frames):
         """Whether evaluating at `frames` needs more than `co` (handles, interpolation)."""
-        x = np.asarray(self.co, dtype=np.float64)[:, 0]
+        x = np.asarray(self.co)[:, 0].astype(np.float64)
         t = np.asarray(frames, dtype=np.float64)
         if len(x) == 0 or _on_every_key(x, t):
             return False
@@ -240,9 +240,9 @@ class TimeMap:
 
     def values(self, keys):
         """The curve's values (T,) at the frames (`keys` must fit this map)."""
-        y = np.asarray(keys.co, dtype=np.float64)[:, 1]
+        y = np.asarray(keys.co)[:, 1].astype(np.float64)  # a copy (keys may be float32, as Blender's)
         if self.take is None:
-            return y.copy()
+            return y
         out = np.zeros(self.n)
         taken = self.take >= 0
         out[taken] = y[self.take[taken]]

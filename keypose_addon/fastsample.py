@@ -220,10 +220,11 @@ def read_keys(fc, frames=None):
 
 
 def read_co(fc):
-    """(K, 2) the F-curve's keys as [frame, value]."""
+    """(K, 2) the F-curve's keys as [frame, value], float32 as Blender keeps them (an hour's
+    keys are 3.5 MB a curve)."""
     co = np.empty(2 * len(fc.keyframe_points), dtype=np.float32)
     fc.keyframe_points.foreach_get("co", co)
-    return co.reshape(-1, 2).astype(np.float64)
+    return co.reshape(-1, 2)
 
 
 def evaluate(fc, frames):

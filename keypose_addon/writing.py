@@ -121,14 +121,20 @@ def continuous_samples(fcurves, frames, dtype=np.float64):
     interpolation takes the short way as the original did. Quaternions are grouped by data
     path, so an object's own transforms are treated alike.
     """
-    values = np.empty((len(frames), len(fcurves)), dtype=dtype)
+    rows = np.empty((len(fcurves), len(frames)), dtype=dtype)  # a curve per row: written in one pass
     for i, (fc, curve) in enumerate(zip(fcurves, fastsample.evaluate_many(fcurves, frames), strict=True)):
-        values[:, i] = np.unwrap(curve) if fc.data_path.endswith("rotation_euler") else curve
-    column = {fc.as_pointer(): i for i, fc in enumerate(fcurves)}
+        rows[i] = _unwrap(curve) if fc.data_path.endswith("rotation_euler") else curve
+    row = {fc.as_pointer(): i for i, fc in enumerate(fcurves)}
     for quaternion in _quaternion_channels(fcurves):
-        columns = [column[fc.as_pointer()] for fc in quaternion]
-        values[:, columns] = quaternion_continuity(values[:, columns])
-    return values
+        quaternion_rows = [row[fc.as_pointer()] for fc in quaternion]
+        rows[quaternion_rows] = quaternion_continuity(rows[quaternion_rows].T).T
+    return np.ascontiguousarray(rows.T)
+
+
+def _unwrap(angles):
+    """np.unwrap, which is five times slower than seeing that no step exceeds half a turn (most
+    mocap curves)."""
+    return angles if np.abs(np.diff(angles)).max(initial=0.0) <= np.pi else np.unwrap(angles)
 
 
 def quaternion_continuity(q):

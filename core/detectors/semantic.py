@@ -29,7 +29,7 @@ Defaults were chosen on the HDM05 clips of ../shared/mocap with one actor held o
 
 import numpy as np
 
-from ..features import extremality, running_extreme
+from ..features import extremality, running_extremes
 from ..peaks import find_peaks, separate
 from ..skeleton import body_size
 from .base import Detector, Param, register
@@ -92,8 +92,7 @@ class SemanticDetector(Detector):
         curve /= weights.sum() * features.shape[1]
         peaks, prom = find_peaks(curve, min_height=STILL)
         context = self.frames_of(v["context"], motion.fps)
-        local_top = np.maximum(running_extreme(curve, context, np.maximum),
-                               running_extreme(curve, context, np.maximum, backward=True))[peaks]
+        local_top = np.maximum(*running_extremes(curve, context, np.maximum))[peaks]
         relative = prom / np.where(local_top > 0, local_top, 1.0)
         keep = relative >= v["prominence"]
         frames = separate(peaks[keep], relative[keep], self.frames_of(v["separation"], motion.fps))

@@ -6,7 +6,7 @@ import pytest
 from core.detectors import detect, local_maxima
 from core.detectors.semantic import whole_body_features
 from core.evaluate import align_pairs, consistency, detections, load_clips, score
-from core.features import extremality
+from core.features import extremality, running_extremes
 from core.io import read_motion
 from core.peaks import find_peaks
 from core.skeleton import map_body_points
@@ -15,6 +15,16 @@ from core.skeleton import map_body_points
 @pytest.fixture(scope="module")
 def hdm05(mocap):
     return load_clips(mocap / "hdm05", mocap / "hdm05" / "keyposes.json")
+
+
+@pytest.mark.parametrize("n_frames, width", [(1, 3), (9, 3), (100, 7), (5, 10), (50, 0)])
+def test_running_extremes_are_the_windows_before_and_after_each_frame(n_frames, width):
+    x = np.random.default_rng(n_frames).normal(size=(n_frames, 2))
+    for op, reduce in ((np.minimum, np.min), (np.maximum, np.max)):
+        before, after = running_extremes(x, width, op)
+        for t in range(n_frames):
+            assert np.array_equal(before[t], reduce(x[max(0, t - width):t + 1], axis=0))
+            assert np.array_equal(after[t], reduce(x[t:t + width + 1], axis=0))
 
 
 def test_extremality_sees_broad_and_sharp_extremes_not_slopes():
