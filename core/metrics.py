@@ -66,5 +66,10 @@ def reconstruction_error_cm(original, reduced):
 
 
 def joint_errors_cm(original, reduced):
-    """(T, J) distance in cm between two (T, J, 3) position arrays in metres."""
-    return np.linalg.norm(np.asarray(reduced) - np.asarray(original), axis=-1) * 100.0
+    """(T, J) distance in cm between two (T, J, 3) position arrays in metres (the squares summed
+    component by component: norm's reduction over an axis of three is three times slower)."""
+    d = np.asarray(reduced) - np.asarray(original)
+    squares = d[..., 0] * d[..., 0]
+    squares += d[..., 1] * d[..., 1]
+    squares += d[..., 2] * d[..., 2]
+    return np.sqrt(squares) * 100.0

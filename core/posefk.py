@@ -580,8 +580,9 @@ class ArmatureModel:
             _, heads = self._solver.pose(part, stop - start, heads_only=True)  # (J, n, 3)
             moving = self.object_parent.ndim == 3 or any(key[0] is None for key in part)
             world = self._object_matrices(part, start, stop - start if moving else 1)  # (n or 1, 4, 4)
-            if not moving:  # one BLAS product, then bone-major to frame-major
-                posed = heads.reshape(-1, 3) @ world[0, :3, :3].T.astype(np.float32) + world[0, :3, 3]
+            if not moving:  # one BLAS product (none for an object at the origin), then frame-major
+                posed = heads if np.array_equal(world[0], np.eye(4)) else (
+                    heads.reshape(-1, 3) @ world[0, :3, :3].T.astype(np.float32) + world[0, :3, 3])
                 out[start:stop] = posed.reshape(heads.shape).transpose(1, 0, 2)
                 continue
             for k in range(3):  # world @ head, bone-major to frame-major in the same pass
