@@ -170,14 +170,24 @@ def object_channels(obj, frames, bone_names=(), ob=None, evaluate=True):
     maps = TimeMaps(frames)
     channels = {}
     for key, fc in animated:  # one curve's keys in memory at a time
-        keys = read_keys(fc, frames)
+        co = read_co(fc)
+        if _on_every_frame(co, frames):
+            channels[key] = co[:, 1].copy()
+            continue
+        keys = read_keys(fc, frames, co)
         reason = keys.unsupported()
         if reason:
             raise NotExact(obj, f"the F-curve {fc.data_path}[{fc.array_index}] has {reason}")
         if np.any(np.diff(keys.co[:, 0]) < 0):
             raise NotExact(obj, f"the F-curve {fc.data_path}[{fc.array_index}] has keys out of order")
-        channels[key] = maps.values(keys).astype(np.float32) if evaluate else None  # as Blender stores it
+        channels[key] = maps.values(keys).astype(np.float32)  # as Blender stores it
     return channels
+
+
+def _on_every_frame(co, frames):
+    """Whether keys `co` sit on exactly `frames` (mocap): then the values are the keys', whatever
+    the interpolation."""
+    return len(co) == len(frames) and np.array_equal(co[:, 0], frames)
 
 
 def _channel(obj, ob, fc, bone_names):
@@ -202,11 +212,12 @@ def _channel(obj, ob, fc, bone_names):
     raise NotExact(obj, f"the action animates {path!r}{whose}, which the fast sampler does not model")
 
 
-def read_keys(fc, frames=None):
-    """An F-curve's keys as arrays (foreach_get); handles and interpolation only when `frames`
-    (None: always) fall between keys or beyond them with linear extrapolation."""
+def read_keys(fc, frames=None, co=None):
+    """An F-curve's keys as arrays (foreach_get; `co` if read already); handles and
+    interpolation only when `frames` (None: always) fall between keys or beyond them with
+    linear extrapolation."""
     points = fc.keyframe_points
-    keys = FCurveKeys(read_co(fc), fc.extrapolation)
+    keys = FCurveKeys(read_co(fc) if co is None else co, fc.extrapolation)
     if frames is not None and not keys.needs_details(frames):
         return keys
     details = {}
@@ -239,7 +250,11 @@ def evaluate_many(fcurves, frames):
     frames = np.asarray(frames, dtype=np.float64)
     maps = TimeMaps(frames)
     for fc in fcurves:
-        keys = None if len(fc.modifiers) or len(fc.sampled_points) else read_keys(fc, frames)
+        co = None if len(fc.modifiers) or len(fc.sampled_points) else read_co(fc)
+        if co is not None and _on_every_frame(co, frames):
+            yield co[:, 1].astype(np.float64)
+            continue
+        keys = None if co is None else read_keys(fc, frames, co)
         if keys is not None and keys.unsupported() is None:
             yield maps.values(keys)
         else:
