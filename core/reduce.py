@@ -131,18 +131,32 @@ def fit_segment(samples):
     return (segment_operators(n)[0] if n <= CACHED_SEGMENT else _bernstein(n)) @ ctrl, ctrl
 
 
-def segment_controls(samples):
-    """The four control values (4,) or (4, C) of the curve `fit_segment` fits to `samples`."""
+def segment_controls(samples, long_fit=None):
+    """The four control values (4,) or (4, C) of the curve `fit_segment` fits to `samples`
+    (`long_fit`: `long_segment_fit` of their length, if it is at hand)."""
     n = len(samples) - 1
     if n <= CACHED_SEGMENT:
         return segment_operators(n)[1] @ samples
     # a long segment: the same least squares, the normal equations of the inner handles
     # (what the samples between the keys ask of them, less the keys' share) in one pass
-    inner = _bernstein_rows(n, np.arange(1, n))
-    ends = np.asarray(samples[[0, n]], dtype=np.float64)
-    gram, keys = inner[1:3] @ inner[1:3].T, inner[1:3] @ inner[[0, 3]].T
-    handles = _inverse_2x2(gram) @ (inner[1:3] @ samples[1:n] - keys @ ends)
-    return np.concatenate([ends[:1], handles, ends[1:]])
+    long_fit = long_fit or long_segment_fit(n)
+    return _long_controls(long_fit, long_fit[0] @ samples[1:n], np.asarray(samples[[0, n]], dtype=np.float64))
+
+
+def long_segment_fit(n):
+    """What the fit of a segment n frames long needs, without an (n+1)-wide operator: the inner
+    handles' basis on the frames between the keys (2, n-1), the inverse of its Gram matrix and
+    its products with the keys' basis (2, 2)."""
+    basis = _bernstein_rows(n, np.arange(1, n))
+    inner = np.ascontiguousarray(basis[1:3])
+    return inner, _inverse_2x2(inner @ inner.T), inner @ basis[[0, 3]].T
+
+
+def _long_controls(long_fit, moments, ends):
+    """The control values (4, C) of a long segment from the samples between its keys seen
+    through the inner handles' basis, `moments` (2, C), and its keys `ends` (2, C)."""
+    _, inverse_gram, keys = long_fit
+    return np.concatenate([ends[:1], inverse_gram @ (moments - keys @ ends), ends[1:]])
 
 
 def fit_all(values, frames):
@@ -641,12 +655,18 @@ class Reduction:
     def _deviates_at(self, channels, a, b, frames):
         """Which of `channels` (bool per channel), fitted on a..b, deviate more than their
         tolerance on `frames`: then they do on the segment, which need not be fitted to know."""
-        basis = _bernstein(b - a, frames - a)
-        over = []
-        for group in self._fit_groups(channels, a, b):
-            curve = basis @ segment_controls(self.values[a:b + 1, group])
-            over.append((np.abs(curve - self.values[frames][:, group]) > self.tolerance[group]).any(axis=0))
-        return np.concatenate(over)
+        if b - a <= CACHED_SEGMENT:
+            ctrl = segment_controls(self.values[a:b + 1, channels])
+        else:  # the normal equations summed a block of frames at a time: the take read once
+            long_fit = long_segment_fit(b - a)
+            moments = np.zeros((2, len(channels)))
+            rows = max(1, FIT_ELEMENTS // len(channels))
+            for lo in range(a + 1, b, rows):
+                hi = min(b, lo + rows)
+                moments += long_fit[0][:, lo - a - 1:hi - a - 1] @ self.values[lo:hi, channels]
+            ctrl = _long_controls(long_fit, moments, self.values[[a, b]][:, channels].astype(np.float64))
+        curve = _bernstein(b - a, frames - a) @ ctrl
+        return (np.abs(curve - self.values[frames][:, channels]) > self.tolerance[channels]).any(axis=0)
 
     @staticmethod
     def _fit_groups(channels, a, b):
