@@ -577,24 +577,26 @@ class ArmatureModel:
         for start in range(0, n, FRAME_CHUNK):
             stop = min(n, start + FRAME_CHUNK)
             part = {k: np.asarray(v)[start:stop] for k, v in channels.items()}
-            _, heads = self._solver.pose(part, stop - start, heads_only=True)  # (J, n, 3)
+            _, heads = self._solver.pose(part, stop - start, heads_only=True)  # (J, n, 3), solver's order
             moving = self.object_parent.ndim == 3 or any(key[0] is None for key in part)
             world = self._object_matrices(part, start, stop - start if moving else 1)  # (n or 1, 4, 4)
+            bones = self._solver.order
             if not moving:  # one BLAS product (none for an object at the origin), then frame-major
                 posed = heads if np.array_equal(world[0], np.eye(4)) else (
                     heads.reshape(-1, 3) @ world[0, :3, :3].T.astype(np.float32) + world[0, :3, 3])
-                out[start:stop] = posed.reshape(heads.shape).transpose(1, 0, 2)
+                out[start:stop, bones] = posed.reshape(heads.shape).transpose(1, 0, 2)
                 continue
             for k in range(3):  # world @ head, bone-major to frame-major in the same pass
-                out[start:stop, :, k] = (heads[..., 0] * world[:, k, 0] + heads[..., 1] * world[:, k, 1]
-                                         + heads[..., 2] * world[:, k, 2] + world[:, k, 3]).T
+                out[start:stop, bones, k] = (heads[..., 0] * world[:, k, 0] + heads[..., 1] * world[:, k, 1]
+                                             + heads[..., 2] * world[:, k, 2] + world[:, k, 3]).T
         return out
 
     def pose_matrices(self, channels, n_frames=None):
         """(T, J, 4, 4) pose_bone.matrix (armature space), for all frames at once."""
         n = self.n_frames(channels, n_frames)
         rot, loc = self._solver.pose(channels, n)
-        return _affine(rot, loc).transpose(1, 0, 2, 3)
+        place = np.argsort(self._solver.order)
+        return _affine(rot[place], loc[place]).transpose(1, 0, 2, 3)
 
     def object_matrices(self, channels, n_frames=None):
         """(T, 4, 4) the armature object's matrix_world."""
@@ -629,13 +631,28 @@ class _Solver:
     """Blender's pose solver for an ArmatureModel, with what does not change between calls
     precomputed: offset matrices, static values, and the bones in levels of the hierarchy, where
     the usual bones (inheriting rotation and full scale, local location) are solved together.
-    Arrays are bone-major, (J, n, ...), so a level's parents are gathered in contiguous blocks."""
+    Arrays are bone-major, (J, n, ...), in an order of its own (`order`: the model's bone at each
+    place): by depth, and in a level the usual bones with children, the usual leaves, the others,
+    so that a level's usual bones are one contiguous block."""
 
     def __init__(self, model):
-        self.model = model
-        names, parents = model.names, np.array(model.parents, dtype=np.int64)
-        self.parents = parents
-        rest = model.rest
+        given = np.array(model.parents, dtype=np.int64)
+        depth = np.zeros(len(given), dtype=np.int64)
+        for j, p in enumerate(given):
+            depth[j] = depth[p] + 1 if p >= 0 else 0
+        usual = ((given >= 0) & np.array(model.inherit_rotation, dtype=bool)
+                 & (np.array(model.inherit_scale) == "FULL") & np.array(model.use_local_location, dtype=bool))
+        has_children = np.zeros(len(given), dtype=bool)
+        has_children[given[given >= 0]] = True
+        self.order = np.lexsort((~has_children, ~usual, depth))
+        place = np.argsort(self.order)  # the model's bone -> its place here
+        parents = np.where(given[self.order] >= 0, place[np.maximum(given[self.order], 0)], -1)
+        self.parents, depth = parents, depth[self.order]
+        self.usual, self.has_children = usual[self.order], has_children[self.order]
+        names = [model.names[j] for j in self.order]
+        for flag in ("rotation_modes", "use_connect", "inherit_rotation", "inherit_scale", "use_local_location"):
+            setattr(self, flag, [getattr(model, flag)[j] for j in self.order])
+        self.rest = rest = model.rest[self.order]
         child = np.flatnonzero(parents >= 0)
         offsets = rest.copy()  # rest matrices are rigid: the inverse is the transpose
         parent_rot = rest[parents[child], :3, :3].transpose(0, 2, 1)
@@ -648,24 +665,21 @@ class _Solver:
                                       dtype=np.float64).reshape(-1, PROP_SIZES[prop])
                        for prop in BONE_PROPS}
         self.groups = {}  # rotation mode -> its bones
-        for j, mode in enumerate(model.rotation_modes):
+        for j, mode in enumerate(self.rotation_modes):
             self.groups.setdefault(mode, []).append(j)
         self.groups = {mode: np.array(bones) for mode, bones in self.groups.items()}
         self.slot = {}  # bone name -> (rotation mode, position in its group, bone index)
         for mode, bones in self.groups.items():
             for position, j in enumerate(bones):
                 self.slot[names[j]] = (mode, position, int(j))
-        self.connected = np.array(model.use_connect, dtype=bool)
-        self.has_children = np.zeros(len(names), dtype=bool)
-        self.has_children[parents[child]] = True
-        depth = np.zeros(len(names), dtype=np.int64)
-        for j in child:
-            depth[j] = depth[parents[j]] + 1
-        self.usual = ((parents >= 0) & np.array(model.inherit_rotation, dtype=bool)
-                      & (np.array(model.inherit_scale) == "FULL")
-                      & np.array(model.use_local_location, dtype=bool))
-        self.levels = [(np.flatnonzero((depth == d) & self.usual), np.flatnonzero((depth == d) & ~self.usual))
-                       for d in range(int(depth.max(initial=0)) + 1)]
+        self.connected = np.array(self.use_connect, dtype=bool)
+        self.levels = []  # ((first usual bone, first usual leaf, end of the usual bones), other bones)
+        for d in range(int(depth.max(initial=-1)) + 1):
+            at = np.flatnonzero(depth == d)
+            first = int(at[0])
+            end = first + int(np.count_nonzero(self.usual[at]))
+            leaves = first + int(np.count_nonzero(self.usual[at] & self.has_children[at]))
+            self.levels.append(((first, leaves, end), at[~self.usual[at]]))
 
     def local(self, channels, n):
         """The pose bones' own matrices, bone-major: rotation @ scale (J, n, 3, 3), and
@@ -715,22 +729,22 @@ class _Solver:
         chan_rot, (loc_bones, chan_loc) = self.local(channels, n)
         offsets, parents = self.offsets32, self.parents
         own_loc = dict(zip(loc_bones.tolist(), range(len(loc_bones)), strict=True))
-        has_loc = np.isin(np.arange(len(parents)), loc_bones)
-        needed = self.has_children | (not heads_only)
         rot, loc = np.empty(chan_rot.shape, np.float32), np.empty((len(parents), n, 3), np.float32)
-        for usual, other in self.levels:
-            if usual.size:
+        for (first, leaves, end), other in self.levels:
+            if end > first:
                 # parent rotation @ a constant vector: broadcast products; @ a constant matrix: a
                 # BLAS product; then @ the bones' own matrices, the level's bones in one product
-                loc[usual] = _transform(rot[parents[usual]], offsets[usual, None, :3, 3]) + loc[parents[usual]]
-                turned = usual[needed[usual] | has_loc[usual]]
-                flat = rot[parents[turned]].reshape(len(turned), 3 * n, 3)
-                rotscale = (flat @ offsets[turned, :3, :3]).reshape(-1, n, 3, 3)
-                wanted = needed[turned]
-                rot[turned[wanted]] = rotscale[wanted] @ chan_rot[turned[wanted]]
-                for k in np.flatnonzero(has_loc[turned]):
-                    j = turned[k]
-                    loc[j] += _transform(rotscale[k], chan_loc[own_loc[j]])
+                parent = parents[first:end]
+                loc[first:end] = _transform(rot[parent], offsets[first:end, None, :3, 3]) + loc[parent]
+                turned = leaves if heads_only else end  # the bones whose rotation is needed
+                moved = [j for j in own_loc if first <= j < end]  # and those with a location of their own
+                last = max([turned] + [j + 1 for j in moved])
+                if last > first:
+                    flat = rot[parent[:last - first]].reshape(last - first, 3 * n, 3)
+                    rotscale = (flat @ offsets[first:last, :3, :3]).reshape(-1, n, 3, 3)
+                    np.matmul(rotscale[:turned - first], chan_rot[first:turned], out=rot[first:turned])
+                    for j in moved:
+                        loc[j] += _transform(rotscale[j - first], chan_loc[own_loc[j]])
             for j in other:
                 own = chan_loc[own_loc[j]] if j in own_loc else np.zeros((n, 3))
                 parent = None if parents[j] < 0 else _affine(rot[parents[j]], loc[parents[j]])
@@ -747,15 +761,15 @@ class _Solver:
 
     def parent_transform(self, j, parent_pose):
         """BKE_bone_parent_transform_calc_from_matrices: (rotscale, loc_mat, post_scale or None)."""
-        model, offs = self.model, self.offsets[j]
-        local_location = model.use_local_location[j]
+        offs = self.offsets[j]
+        local_location = self.use_local_location[j]
         if parent_pose is None:
             if local_location:
                 return offs, offs, None
             loc_mat = np.eye(4)
             loc_mat[:3, 3] = offs[:3, 3]
             return offs, loc_mat, None
-        mode, use_rotation = model.inherit_scale[j], model.inherit_rotation[j]
+        mode, use_rotation = self.inherit_scale[j], self.inherit_rotation[j]
         full = use_rotation and mode == "FULL"
         post_scale = None
         if full:
@@ -770,7 +784,7 @@ class _Solver:
                 elif mode == "NONE_LEGACY":
                     tmat, _ = _normalize_axes(tmat)
             else:
-                tmat = np.broadcast_to(model.rest[self.parents[j]], parent_pose.shape)
+                tmat = np.broadcast_to(self.rest[self.parents[j]], parent_pose.shape)
                 if mode == "FULL":
                     tmat = _rescale_axes(tmat, _axis_lengths(parent_pose))
                 elif mode == "FIX_SHEAR":

@@ -202,6 +202,13 @@ def test_rest_pose_puts_every_head_at_its_rest_head():
     assert np.allclose(rested.positions({}, n_frames=3), REST_HEADS + (1.0, -2.0, 0.5))
 
 
+def test_an_object_without_bones_has_its_own_transform_only():
+    empty = ArmatureModel((), (), np.zeros((0, 4, 4)), (), (), (), (), ())
+    moved = {(None, "location", 0): np.array([0.0, 2.0])}
+    assert empty.positions(moved).shape == (2, 0, 3)
+    assert np.allclose(empty.object_matrices(moved)[:, 0, 3], [0.0, 2.0])
+
+
 def test_usual_bones_follow_forward_kinematics_written_out():
     arm, channels = model(), random_channels(6, 8)
     poses = arm.pose_matrices(channels)
