@@ -90,6 +90,8 @@ class FCurveKeys:
         if len(x) == 0 or _on_every_key(x, t):
             return False
         beyond = (t <= x[0]) | (t >= x[-1])
+        if np.count_nonzero(~beyond) > len(x) and np.diff(t).min(initial=np.inf) >= 2 * KEY_THRESHOLD:
+            return True  # frames apart, more of them inside than keys: one falls between keys
         between = ~beyond & (_nearest_key_distance(x, t) >= KEY_THRESHOLD)
         extended = beyond & (t != x[0]) & (t != x[-1])  # an end key's own frame takes its value
         return bool(np.any(between) or (self.extrapolation != "CONSTANT" and np.any(extended)))

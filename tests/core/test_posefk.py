@@ -39,6 +39,8 @@ def test_frames_on_every_key_take_the_keys_values_without_handles():
     assert not only_co.needs_details(frames)
     assert np.array_equal(evaluate_fcurve(only_co, frames), co[:, 1])
     assert only_co.needs_details([1.5]) and not only_co.needs_details([1 + 5e-5, 0.0, 10.0, 11.0])
+    assert only_co.needs_details(np.arange(1.0, 10.5, 0.5))  # more frames inside than keys
+    assert not only_co.needs_details(np.repeat(frames, 3))  # more frames, but all on keys
     extended = FCurveKeys(co, "LINEAR")
     assert extended.needs_details([0.0]) and extended.needs_details([10 + 5e-5])
     assert not extended.needs_details([1.0, 10.0, 4 + 5e-5])
