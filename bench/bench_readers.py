@@ -5,12 +5,14 @@ The files are written into a temporary folder by tiling real clips of the shared
 `--repeat` times untraced (the best time counts: the first run also pays for fresh memory
 pages) and once under tracemalloc for the peak memory (numpy reports its buffers to it; the
 file's bytes count too). Prints frames/s and peak memory, and exits 1 if a reader reads fewer
-than 200,000 frames/s or peaks above 2 GB.
+than 200,000 frames/s or peaks above 2 GB. It also times numpy's own text parser (np.loadtxt,
+the fastest numpy has) alone on the hour's BVH rows: the ceiling of a numpy reader.
 
     python3 bench/bench_readers.py [--frames 432000] [--repeat 2]
 """
 
 import argparse
+import io
 import os
 import pathlib
 import re
@@ -18,6 +20,8 @@ import sys
 import tempfile
 import time
 import tracemalloc
+
+import numpy as np
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
@@ -59,6 +63,18 @@ def write_amc(source, target, n_frames):
                                for k, body in enumerate(frames[:n_frames - start])))
 
 
+def parse_only(path, repeat):
+    """Rows per second of np.loadtxt alone on the rows of numbers of a BVH file."""
+    text = path.read_bytes()
+    rows = re.split(rb"(?m)^[ \t]*Frame Time:[^\n]*\n", text, maxsplit=1)[1]
+    best = float("inf")
+    for _ in range(repeat):
+        start = time.perf_counter()
+        n_rows = len(np.loadtxt(io.BytesIO(rows), ndmin=2, comments=None))
+        best = min(best, time.perf_counter() - start)
+    return n_rows / best
+
+
 def measure(path, asf, repeat):
     """(best seconds, frames, peak bytes) of read_motion on `path`."""
     best = float("inf")
@@ -97,7 +113,10 @@ def main():
             failed |= slow or big or n_frames != args.frames
             print(f"{label:8s}{n_frames:10d}{path.stat().st_size / 1e6:8.0f}{seconds:10.2f}{rate:12,.0f}"
                   f"{peak / 1e6:10.0f}{'  < target' if slow else ''}{'  too big' if big else ''}")
+            if label == "BVH":
+                ceiling = f"np.loadtxt alone on the same rows: {parse_only(path, args.repeat):,.0f} rows/s"
             path.unlink()
+    print(ceiling)
     print(f"targets: >= {TARGET_FRAMES_PER_SECOND:,} frames/s, peak <= {TARGET_PEAK_BYTES / 1e6:.0f} MB")
     return 1 if failed else 0
 

@@ -131,15 +131,14 @@ def fit_segment(samples):
     return (segment_operators(n)[0] if n <= CACHED_SEGMENT else _bernstein(n)) @ ctrl, ctrl
 
 
-def segment_controls(samples, long_fit=None):
-    """The four control values (4,) or (4, C) of the curve `fit_segment` fits to `samples`
-    (`long_fit`: `long_segment_fit` of their length, if it is at hand)."""
+def segment_controls(samples):
+    """The four control values (4,) or (4, C) of the curve `fit_segment` fits to `samples`."""
     n = len(samples) - 1
     if n <= CACHED_SEGMENT:
         return segment_operators(n)[1] @ samples
     # a long segment: the same least squares, the normal equations of the inner handles
     # (what the samples between the keys ask of them, less the keys' share) in one pass
-    long_fit = long_fit or long_segment_fit(n)
+    long_fit = long_segment_fit(n)
     return _long_controls(long_fit, long_fit[0] @ samples[1:n], np.asarray(samples[[0, n]], dtype=np.float64))
 
 
@@ -640,7 +639,9 @@ class Reduction:
 
     def _fit(self, channels, a, b):
         """Fit the segment a..b of `channels` (index array) and remember it for each of them."""
-        for group in self._fit_groups(channels, a, b):
+        step = max(1, FIT_ELEMENTS // (b - a + 1))  # long segments a few channels at a time
+        for lo in range(0, len(channels), step):
+            group = channels[lo:lo + step]
             samples = self.values[a:b + 1, group]
             curve, ctrl = fit_segment(samples)
             self.fitted[a:b + 1, group] = curve
@@ -667,12 +668,6 @@ class Reduction:
             ctrl = _long_controls(long_fit, moments, self.values[[a, b]][:, channels].astype(np.float64))
         curve = _bernstein(b - a, frames - a) @ ctrl
         return (np.abs(curve - self.values[frames][:, channels]) > self.tolerance[channels]).any(axis=0)
-
-    @staticmethod
-    def _fit_groups(channels, a, b):
-        """`channels` in groups small enough to fit a..b at once (long segments: a few at a time)."""
-        step = max(1, FIT_ELEMENTS // (b - a + 1))
-        return [channels[lo:lo + step] for lo in range(0, len(channels), step)]
 
     def _settle(self, stack):
         """Split segments (a, b, channels, fitted) and their halves at the kept frame nearest each
