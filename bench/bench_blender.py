@@ -8,7 +8,8 @@ throw-away Blender user folder, as the tests do. Measured in one run:
 
 1. sampling CMU 131_01 (Blender's BVH importer, 994 frames, 31 bones): `api.sample(exact=True)`
    (frame_set per frame) against `exact=False` (the action's F-curves and the armature's forward
-   kinematics in numpy), each timed best of several runs, and how far apart they are;
+   kinematics in numpy), each timed best of several runs, and how far apart they are; and the
+   time to read the action's keys alone (foreach_get), the floor of any sampler from the action;
 2. `api.reduce` against `bpy.ops.graph.decimate` (RATIO, to the same number of keys, run in a
    Graph Editor area of the bpy module's window) on the same 131_01 action;
 3. the clip's keys tiled (bulk foreach_set) to `--frames` frames, one key per frame and channel,
@@ -89,7 +90,14 @@ def bench_sampler(bpy, kp, path):
     error = np.abs(fast.positions - exact.positions).max() / height
     exact_s = best_time(lambda: api.sample(obj, start, end, exact=True), 3)
     fast_s = best_time(lambda: api.sample(obj, start, end, exact=False), 15)
-    return {"frames": end - start + 1, "exact_s": exact_s, "fast_s": fast_s, "error": error}
+    fcurves = kp["keypose_addon.actions"].action_fcurves(*kp["keypose_addon.actions"].object_action(obj))
+
+    def read_keys():  # what any sampler from the action must do at least: read every key
+        for fc in fcurves:
+            fc.keyframe_points.foreach_get("co", np.empty(2 * len(fc.keyframe_points), dtype=np.float32))
+    keys_s = best_time(read_keys, 15)
+    return {"frames": end - start + 1, "exact_s": exact_s, "fast_s": fast_s, "keys_s": keys_s,
+            "n_keys": sum(len(fc.keyframe_points) for fc in fcurves), "error": error}
 
 
 def graph_editor(bpy):
@@ -194,6 +202,9 @@ def main():
         ("sample 131_01, fast (max difference "
          f"{sampler['error']:.1e} of height)", f"{sampler['fast_s'] * 1e3:.2f} ms",
          f"{sampler_ratio:.0f}× (target ≥ {TARGET_SAMPLER_RATIO:.0f}×)"),
+        (f"  of which reading its {sampler['n_keys']} keys (foreach_get, the least any sampler "
+         "from the action does)", f"{sampler['keys_s'] * 1e3:.2f} ms",
+         f"at most {sampler['exact_s'] / sampler['keys_s']:.0f}× for any such sampler"),
         (f"reduce 131_01: ours ({decimate['keys_before']} → {decimate['ours_keys']} keys, "
          f"max {decimate['ours_max_cm']:.1f} cm)", f"{decimate['ours_s'] * 1e3:.0f} ms", ""),
         (f"reduce 131_01: Blender's Decimate (→ {decimate['blender_keys']} keys)",
