@@ -597,7 +597,7 @@ class ArmatureModel:
         """(T, J, 4, 4) pose_bone.matrix (armature space), for all frames at once."""
         n = self.n_frames(channels, n_frames)
         rot, loc = self._solver.pose(channels, n)
-        place = np.argsort(self._solver.order)
+        place = self._solver.place
         return _affine(rot[place], loc[place]).transpose(1, 0, 2, 3)
 
     def object_matrices(self, channels, n_frames=None):
@@ -647,8 +647,8 @@ class _Solver:
         has_children = np.zeros(len(given), dtype=bool)
         has_children[given[given >= 0]] = True
         self.order = np.lexsort((~has_children, ~usual, depth))
-        place = np.argsort(self.order)  # the model's bone -> its place here
-        parents = np.where(given[self.order] >= 0, place[np.maximum(given[self.order], 0)], -1)
+        self.place = np.argsort(self.order)  # the model's bone -> its place here
+        parents = np.where(given[self.order] >= 0, self.place[np.maximum(given[self.order], 0)], -1)
         self.parents, depth = parents, depth[self.order]
         self.usual, self.has_children = usual[self.order], has_children[self.order]
         names = [model.names[j] for j in self.order]
@@ -726,8 +726,8 @@ class _Solver:
         float32 (as Blender poses). With `heads_only` the rotation of bones without children is
         left uncomputed.
 
-        A usual bone's pose is its parent's pose @ offset @ its own matrix; the offset @ own
-        part is computed for all bones at once, then one level of the hierarchy at a time."""
+        A usual bone's pose is its parent's pose @ offset @ its own matrix, solved one level of
+        the hierarchy at a time, the level's usual bones in one product."""
         chan_rot, (loc_bones, chan_loc) = self.local(channels, n)
         offsets, parents = self.offsets32, self.parents
         own_loc = dict(zip(loc_bones.tolist(), range(len(loc_bones)), strict=True))
