@@ -87,7 +87,7 @@ class FCurveKeys:
         """Whether evaluating at `frames` needs more than `co` (handles, interpolation)."""
         x = np.asarray(self.co)[:, 0].astype(np.float64)
         t = np.asarray(frames, dtype=np.float64)
-        if len(x) == 0 or _on_every_key(x, t):
+        if len(x) == 0 or on_every_key(x, t):
             return False
         beyond = (t <= x[0]) | (t >= x[-1])
         if np.count_nonzero(~beyond) > len(x) and np.diff(t).min(initial=np.inf) >= 2 * KEY_THRESHOLD:
@@ -105,8 +105,9 @@ class FCurveKeys:
         return f"keys with easing interpolation (enum value {other[0]})" if other else None
 
 
-def _on_every_key(x, t):
-    """Whether the frames are exactly the keys' (mocap keys every frame): values are the keys'."""
+def on_every_key(x, t):
+    """Whether the frames t are exactly the key times x (mocap keys every frame): then the values
+    are the keys', whatever the interpolation."""
     return len(x) == len(t) and np.array_equal(x, t)
 
 
@@ -176,7 +177,7 @@ class TimeMap:
         self.linear = self.bezier = None
         if len(x) == 0:
             return
-        if _on_every_key(x, t):
+        if on_every_key(x, t):
             self.take = None  # every frame takes its own key's value
             return
         before = t <= x[0]

@@ -16,7 +16,15 @@ import numpy as np
 
 from ..core.errors import MotionError
 from ..core.motion import Motion
-from ..core.posefk import BONE_PROPS, OBJECT_PROPS, PROP_SIZES, ArmatureModel, FCurveKeys, TimeMaps
+from ..core.posefk import (
+    BONE_PROPS,
+    OBJECT_PROPS,
+    PROP_SIZES,
+    ArmatureModel,
+    FCurveKeys,
+    TimeMaps,
+    on_every_key,
+)
 from .actions import SLOTTED, action_fcurves, object_action
 from .sampling import MAX_FRAMES, bone_hierarchy, require_armature
 
@@ -171,7 +179,7 @@ def object_channels(obj, frames, bone_names=(), ob=None, evaluate=True):
     channels = {}
     for key, fc in animated:  # one curve's keys in memory at a time
         co = read_co(fc)
-        if _on_every_frame(co, frames):
+        if on_every_key(co[:, 0], frames):  # mocap: the keys are the values
             channels[key] = co[:, 1].copy()
             continue
         keys = read_keys(fc, frames, co)
@@ -182,12 +190,6 @@ def object_channels(obj, frames, bone_names=(), ob=None, evaluate=True):
             raise NotExact(obj, f"the F-curve {fc.data_path}[{fc.array_index}] has keys out of order")
         channels[key] = maps.values(keys).astype(np.float32)  # as Blender stores it
     return channels
-
-
-def _on_every_frame(co, frames):
-    """Whether keys `co` sit on exactly `frames` (mocap): then the values are the keys', whatever
-    the interpolation."""
-    return len(co) == len(frames) and np.array_equal(co[:, 0], frames)
 
 
 def _channel(obj, ob, fc, bone_names):
@@ -251,7 +253,7 @@ def evaluate_many(fcurves, frames):
     maps = TimeMaps(frames)
     for fc in fcurves:
         co = None if len(fc.modifiers) or len(fc.sampled_points) else read_co(fc)
-        if co is not None and _on_every_frame(co, frames):
+        if co is not None and on_every_key(co[:, 0], frames):
             yield co[:, 1].astype(np.float64)
             continue
         keys = None if co is None else read_keys(fc, frames, co)
