@@ -90,7 +90,8 @@ def bench_sampler(bpy, kp, path):
     error = np.abs(fast.positions - exact.positions).max() / height
     exact_s = best_time(lambda: api.sample(obj, start, end, exact=True), 3)
     fast_s = best_time(lambda: api.sample(obj, start, end, exact=False), 15)
-    fcurves = kp["keypose_addon.actions"].action_fcurves(*kp["keypose_addon.actions"].object_action(obj))
+    actions = kp["keypose_addon.actions"]
+    fcurves = actions.action_fcurves(*actions.object_action(obj))
 
     def read_keys():  # what any sampler from the action must do at least: read every key
         for fc in fcurves:

@@ -682,10 +682,10 @@ class Reduction:
         while stack:
             a, b, channels, fitted = stack.pop()
             lo, hi = bisect.bisect_right(self._kept, a), bisect.bisect_left(self._kept, b)
-            inside = np.array(self._kept[lo:hi])
             if not fitted:
-                over = (self._deviates_at(channels, a, b, inside) if len(inside) > BALANCED_SPLIT
-                        else np.zeros(len(channels), dtype=bool))
+                inside = np.array(self._kept[lo:hi]) if hi - lo > BALANCED_SPLIT else None
+                over = (np.zeros(len(channels), dtype=bool) if inside is None
+                        else self._deviates_at(channels, a, b, inside))
                 if not over.all():
                     self._fit(channels[~over], a, b)
                     stack.append((a, b, channels[~over], True))
@@ -696,6 +696,7 @@ class Reduction:
             channels = channels[deviation > self.tolerance[channels]]
             if not len(channels) or lo == hi:
                 continue  # within tolerance, or no kept frame inside
+            inside = np.array(self._kept[lo:hi])
             worst = np.array([self._segments[c][a][4] for c in channels])
             k = np.searchsorted(inside, worst)
             before, after = np.maximum(k - 1, 0), np.minimum(k, len(inside) - 1)
