@@ -2,11 +2,13 @@
 
 The files are written into a temporary folder by tiling real clips of the shared mocap
 (CMU 131_01 as BVH, HDM05 bd squat 001 as AMC, frames renumbered). Each is read to a Motion
-`--repeat` times untraced (the best time counts: the first run also pays for fresh memory
-pages) and once under tracemalloc for the peak memory (numpy reports its buffers to it; the
-file's bytes count too). Prints frames/s and peak memory, and exits 1 if a reader reads fewer
-than 200,000 frames/s or peaks above 2 GB. It also times numpy's own text parser (np.loadtxt,
-the fastest numpy has) alone on the hour's BVH rows: the ceiling of a numpy reader.
+as `python -m core` reads it (one process per CPU, `--workers` unset) and in one process (as
+inside Blender), `--repeat` times each (the best time counts: the first run also pays for
+fresh memory pages). The peak memory is measured in a fresh process that reads the file once:
+its peak resident memory plus its largest child's times the children (pages they share count
+for each), an upper bound. Prints frames/s and peak memory, and exits 1 if the CLI's reader
+reads fewer than 200,000 frames/s or peaks above 2 GB. It also times numpy's own text parser
+(np.loadtxt, the fastest numpy has) alone on the hour's BVH rows, in one process.
 
     python3 bench/bench_readers.py [--frames 432000] [--repeat 2]
 """
@@ -16,10 +18,10 @@ import io
 import os
 import pathlib
 import re
+import subprocess
 import sys
 import tempfile
 import time
-import tracemalloc
 
 import numpy as np
 
@@ -75,20 +77,33 @@ def parse_only(path, repeat):
     return n_rows / best
 
 
-def measure(path, asf, repeat):
-    """(best seconds, frames, peak bytes) of read_motion on `path`."""
+def measure(path, asf, workers, repeat):
+    """(best seconds, frames) of read_motion on `path` with `workers`."""
     best = float("inf")
     for _ in range(repeat):
         start = time.perf_counter()
-        motion = read_motion(path, asf=asf)
+        n_frames = read_motion(path, asf=asf, workers=workers).n_frames
         best = min(best, time.perf_counter() - start)
-        n_frames = motion.n_frames
-        del motion
-    tracemalloc.start()
-    read_motion(path, asf=asf)
-    peak = tracemalloc.get_traced_memory()[1]
-    tracemalloc.stop()
-    return best, n_frames, peak
+    return best, n_frames
+
+
+PEAK = """
+import resource, sys
+sys.path.insert(0, sys.argv[1])
+from core.io import read_motion
+workers = int(sys.argv[4]) if sys.argv[4] != "None" else None
+read_motion(sys.argv[2], asf=sys.argv[3] if sys.argv[3] != "None" else None, workers=workers)
+own, child = (resource.getrusage(who).ru_maxrss for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
+children = (workers or __import__("os").cpu_count()) - 1
+print((own + child * children) * 1024)
+"""
+
+
+def peak_bytes(path, asf, workers):
+    """Peak resident bytes of a fresh process reading `path` (its children's included)."""
+    done = subprocess.run([sys.executable, "-c", PEAK, str(REPO), str(path), str(asf), str(workers)],
+                          check=True, capture_output=True, text=True)
+    return int(done.stdout.split()[-1])
 
 
 def main():
@@ -103,21 +118,26 @@ def main():
     with tempfile.TemporaryDirectory(prefix="keypose-bench-") as folder:
         jobs = (("BVH", write_bvh, root / BVH_CLIP, "hour.bvh", None),
                 ("AMC", write_amc, root / AMC_CLIP, "hour.amc", root / ASF))
-        print(f"{'format':8s}{'frames':>10s}{'MB':>8s}{'seconds':>10s}{'frames/s':>12s}{'peak MB':>10s}")
+        print(f"{'format':8s}{'processes':>10s}{'frames':>10s}{'MB':>8s}{'seconds':>10s}{'frames/s':>12s}"
+              f"{'peak MB':>10s}")
         for label, writer, source, name, asf in jobs:
             path = pathlib.Path(folder) / name
             writer(source, path, args.frames)
-            seconds, n_frames, peak = measure(path, asf, args.repeat)
-            rate = n_frames / seconds
-            slow, big = rate < TARGET_FRAMES_PER_SECOND, peak > TARGET_PEAK_BYTES
-            failed |= slow or big or n_frames != args.frames
-            print(f"{label:8s}{n_frames:10d}{path.stat().st_size / 1e6:8.0f}{seconds:10.2f}{rate:12,.0f}"
-                  f"{peak / 1e6:10.0f}{'  < target' if slow else ''}{'  too big' if big else ''}")
+            for workers in (None, 1):
+                seconds, n_frames = measure(path, asf, workers, args.repeat)
+                peak, rate = peak_bytes(path, asf, workers), n_frames / seconds
+                slow, big = rate < TARGET_FRAMES_PER_SECOND, peak > TARGET_PEAK_BYTES
+                if workers is None:
+                    failed |= slow or big or n_frames != args.frames
+                processes = "1" if workers == 1 else f"{os.cpu_count()} (CLI)"
+                print(f"{label:8s}{processes:>10s}{n_frames:10d}{path.stat().st_size / 1e6:8.0f}{seconds:10.2f}"
+                      f"{rate:12,.0f}{peak / 1e6:10.0f}{'  < target' if slow else ''}{'  too big' if big else ''}")
             if label == "BVH":
                 ceiling = f"np.loadtxt alone on the same rows: {parse_only(path, args.repeat):,.0f} rows/s"
             path.unlink()
     print(ceiling)
-    print(f"targets: >= {TARGET_FRAMES_PER_SECOND:,} frames/s, peak <= {TARGET_PEAK_BYTES / 1e6:.0f} MB")
+    print(f"targets (the CLI's reader): >= {TARGET_FRAMES_PER_SECOND:,} frames/s, "
+          f"peak <= {TARGET_PEAK_BYTES / 1e6:.0f} MB")
     return 1 if failed else 0
 
 

@@ -23,6 +23,22 @@ def _add_input(p):
     p.add_argument("--asf", help="the ASF skeleton of an AMC file")
     p.add_argument("--units", type=float, help="metres per file unit (default: detected)")
     p.add_argument("--fps", type=float, help="frame rate of an AMC file (default 120)")
+    _add_workers(p)
+
+
+def _add_workers(p):
+    p.add_argument("--workers", type=_positive_int, help="processes that read a big file (Linux; default: "
+                   "one per CPU; 1 for batch jobs that already keep every CPU busy)")
+
+
+def _positive_int(text):
+    if not (text.isdigit() and int(text) > 0):
+        raise argparse.ArgumentTypeError(f"expected a whole number > 0, not {text!r}")
+    return int(text)
+
+
+def _read(path, args):
+    return read_motion(path, asf=args.asf, units=args.units, fps=args.fps, workers=args.workers)
 
 
 def _add_params(p):
@@ -64,6 +80,7 @@ def _parser():
     r.add_argument("--asf", help="the ASF skeleton of the AMC files")
     r.add_argument("--units", type=float, help="metres per file unit (default: detected)")
     r.add_argument("--fps", type=float, help="frame rate of AMC files (default 120)")
+    _add_workers(r)
     r.add_argument("--method", default=DEFAULT_METHOD, choices=sorted(DETECTORS))
     _add_params(r)
     r.add_argument("--out", required=True, help="the .html to write")
@@ -71,7 +88,7 @@ def _parser():
 
 
 def _timed_detect(path, args):
-    motion = read_motion(path, asf=args.asf, units=args.units, fps=args.fps)
+    motion = _read(path, args)
     start = time.perf_counter()
     kp = detect(motion, args.method, **_params_for(args.method, args))
     return motion, kp, time.perf_counter() - start
@@ -94,7 +111,7 @@ def _detect(args):
 
 
 def _positions(args):
-    motion = read_motion(args.file, asf=args.asf, units=args.units, fps=args.fps)
+    motion = _read(args.file, args)
     np.savez_compressed(args.out, positions=motion.positions, names=np.array(motion.names),
                         parents=np.array(motion.parents), fps=motion.fps)
     print(f"{args.out}: {motion.n_frames} frames, {motion.n_joints} joints, {motion.fps:g} fps")

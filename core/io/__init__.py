@@ -27,6 +27,7 @@ MAX_VALUE = 1e9
 # are then 4.8 GB): a small file of many frames and many channel-less joints must not ask for more.
 MAX_JOINT_FRAMES = 1 << 26
 CHUNK_BYTES = 1 << 22  # text per bulk parse: a row that fails is re-read line by line, cheaply
+COUNT_BYTES = 1 << 20  # text per step of count_lines: stays in the cache
 
 # metres per file unit, and how to say it
 UNIT_NAMES = {1.0: "m", 0.01: "cm", 0.001: "mm", 0.0254: "inch", 0.0254 / 0.45: "1/0.45 inch (CMU)"}
@@ -41,25 +42,27 @@ _PLANES = ((1, 2), (2, 0), (0, 1))
 AXES = "xyz"
 
 
-def read_motion(path, asf=None, units=None, fps=None, warnings=None):
+def read_motion(path, asf=None, units=None, fps=None, warnings=None, workers=1):
     """Joint positions of a .bvh file, or of an .amc file with its ASF skeleton.
 
     `asf` defaults to the only .asf file next to the .amc (or the only one whose name starts
     the .amc's name, as HDM_bd.asf for HDM_bd_squat_001_120.amc). `units` is metres per file
     unit (guessed when None), `fps` overrides the file's rate (AMC has none: 120). Notes such as
-    the guessed unit are appended to the list `warnings` when one is given.
+    the guessed unit are appended to the list `warnings` when one is given. A big file is read
+    by up to `workers` forked processes on Linux (None: one per CPU; see `parallel`); the
+    default, 1, is what a host that must not fork (Blender) needs.
     """
     from .asfamc import read_asf_amc
     from .bvh import read_bvh
 
     path, kind = _kind(path)
     if kind == ".bvh":
-        motion = read_bvh(path, units=units, warnings=warnings)
+        motion = read_bvh(path, units=units, warnings=warnings, workers=workers)
         if fps is not None and fps != motion.fps:
             motion = Motion(motion.positions, motion.names, motion.parents, fps, motion.source)
         return motion
     return read_asf_amc(find_asf(path, asf), path, units=units, fps=fps or AMC_DEFAULT_FPS,
-                        warnings=warnings)
+                        warnings=warnings, workers=workers)
 
 
 def read_rig(path, asf=None, units=None, fps=None, warnings=None):
@@ -200,23 +203,23 @@ def frame_rate(frame_time):
     return float(nearest) if abs(fps / nearest - 1.0) <= 1e-3 else round(fps, 3)
 
 
-def numeric_rows(path, data, start, first_line, n_columns, first_frame=1):
-    """Arrays (rows, n_columns) of the whitespace-separated numbers in data[start:], chunk by chunk.
+def numeric_rows(path, data, start, first_line, n_columns, first_frame=1, stop=None):
+    """Arrays (rows, n_columns) of the whitespace-separated numbers in data[start:stop], chunk by chunk.
 
     Blank lines are skipped. A row with too few or too many numbers, a word that is not a number
     or a NaN/inf raises a MotionFileError naming its line and frame (frames counted from
     `first_frame`).
     """
-    at, frame = start, first_frame
-    while at < len(data):
-        stop = line_end(data, at + CHUNK_BYTES)
-        chunk = data[at:stop]
+    at, frame, stop = start, first_frame, len(data) if stop is None else stop
+    while at < stop:
+        chunk_end = line_end(data, at + CHUNK_BYTES, stop)
+        chunk = data[at:chunk_end]
         values = bulk_rows(chunk, n_columns)
         if values is None:
             _diagnose(path, chunk, first_line + data.count(b"\n", start, at), frame, n_columns)
         yield values
         frame += len(values)
-        at = stop
+        at = chunk_end
 
 
 def line_end(data, at, end=None):
@@ -224,6 +227,27 @@ def line_end(data, at, end=None):
     end = len(data) if end is None else end
     found = data.find(b"\n", at, end) if at < end else -1
     return end if found < 0 else found + 1
+
+
+def count_lines(data, start=0, end=None):
+    """The line ends in data[start:end]: numpy compares a megabyte at a time, 3.5 times faster
+    than bytes.count, which goes byte by byte."""
+    end = len(data) if end is None else end
+    text = np.frombuffer(data, np.uint8)
+    found = np.empty(min(COUNT_BYTES, max(0, end - start)), bool)
+    count = 0
+    for at in range(start, end, COUNT_BYTES):
+        stop = min(at + COUNT_BYTES, end)
+        count += np.count_nonzero(np.equal(text[at:stop], ord("\n"), out=found[:stop - at]))
+    return count
+
+
+def text_end(data, start=0):
+    """Where data[start:] ends but for trailing white space."""
+    end = len(data)
+    while end > start and data[end - 1] in b" \t\r\n":
+        end -= 1
+    return end
 
 
 def bulk_rows(chunk, n_columns):
@@ -304,60 +328,71 @@ class Chain:
     Everything is laid out frames-last: a frame's numbers are a column of `columns` (C, frames)
     and a rotation is kept as its three matrix columns world[k] (3, frames), so right-multiplying
     by a rotation about one axis mixes two of them with the frames' cos/sin, and by a constant
-    matrix is one small matrix product.
+    matrix is one small matrix product. Each chunk of frames is posed in the arrays of one
+    `_Work`, with no temporaries: freeing and asking back megabytes per chunk made the memory
+    system page them in again, which cost twice the maths on an hour of frames.
     """
 
     def __init__(self, joints, angle_scale, units):
         self.joints = tuple(joints)
         self.angle_scale, self.units = float(angle_scale), float(units)
         self.chunk = max(1, min(CHUNK_FRAMES, CHUNK_JOINT_FRAMES // max(1, len(self.joints))))
-        self._has_children = np.zeros(len(self.joints), bool)
-        self._has_children[[j.parent for j in self.joints if j.parent >= 0]] = True
+        parents = sorted({j.parent for j in self.joints if j.parent >= 0})
+        self._world_slot = {joint: slot for slot, joint in enumerate(parents)}
 
     def write_positions(self, values, out):
         """Joint heads into `out` (frames, joints, 3) for the frames' numbers `values` (frames, C)."""
-        for start in range(0, len(values), self.chunk):
-            columns = np.ascontiguousarray(values[start:start + self.chunk].T)
-            heads = self._heads(columns)  # (joints, 3, frames)
-            out[start:start + columns.shape[1]].reshape(columns.shape[1], -1)[:] = \
-                heads.reshape(-1, columns.shape[1]).T
+        for start, work in self._chunks(values):
+            n = work.n
+            out[start:start + n].reshape(n, -1)[:] = self._heads(work).reshape(-1, n).T
 
     def write_rig(self, values, rotations, roots):
         """Local rotations (frames, joints, 3, 3) and root heads (frames, 3) into the two arrays."""
-        for start in range(0, len(values), self.chunk):
-            columns = np.ascontiguousarray(values[start:start + self.chunk].T)
-            stop = start + columns.shape[1]
-            cos, sin = self._cos_sin(columns)
-            identity = _columns_of(np.eye(3), columns.shape[1])
+        for start, work in self._chunks(values):
+            stop = start + work.n
+            identity = _columns_of(np.eye(3), work.n)
+            local = np.empty((3, 3, work.n))
             for j, joint in enumerate(self.joints):
-                local = _turn(identity, joint, cos, sin)
+                _turn(identity, joint, work, local)
                 rotations[start:stop, j] = np.einsum("ai,kin,bk->nab", Y_UP_TO_Z_UP, local, Y_UP_TO_Z_UP)
-            roots[start:stop] = _displace(_columns_of(self.units * Y_UP_TO_Z_UP, columns.shape[1]),
-                                          self.joints[0], columns).T
+            root = np.empty((3, work.n))
+            _displace(_columns_of(self.units * Y_UP_TO_Z_UP, work.n), self.joints[0], work, root)
+            roots[start:stop] = root.T
 
-    def _heads(self, columns):
-        n = columns.shape[1]
-        cos, sin = self._cos_sin(columns)
-        base = _columns_of(self.units * Y_UP_TO_Z_UP, n)  # the roots' parent: file axes to Blender's
-        heads = np.empty((len(self.joints), 3, n))
-        worlds = {}
+    def _chunks(self, values):
+        """(first frame, _Work holding the chunk's columns, cos and sin) for each chunk of frames."""
+        works = {}
+        for start in range(0, len(values), self.chunk):
+            rows = values[start:start + self.chunk]
+            if len(rows) not in works:
+                works[len(rows)] = _Work(values.shape[1], len(self.joints), len(self._world_slot), len(rows))
+            work = works[len(rows)]
+            work.columns[...] = rows.T
+            np.any(work.columns, axis=1, out=work.turning)
+            self._cos_sin(work)
+            yield start, work
+
+    def _heads(self, work):
+        """The joints' heads (joints, 3, frames) of the chunk in `work`."""
+        base = _columns_of(self.units * Y_UP_TO_Z_UP, work.n)  # the roots' parent: file axes to Blender's
+        heads = work.heads
         for j, joint in enumerate(self.joints):
-            parent = worlds[joint.parent] if joint.parent >= 0 else base
-            heads[j] = _displace(parent, joint, columns)
+            parent = work.worlds[self._world_slot[joint.parent]] if joint.parent >= 0 else base
+            _displace(parent, joint, work, heads[j])
             if joint.parent >= 0:
                 heads[j] += heads[joint.parent]
-            if self._has_children[j]:
-                worlds[j] = _turn(parent, joint, cos, sin)
+            if j in self._world_slot:
+                _turn(parent, joint, work, work.worlds[self._world_slot[j]])
         return heads
 
-    def _cos_sin(self, columns):
+    def _cos_sin(self, work):
         """cos and sin of all the frames' numbers as angles (the few positions among them do no harm).
 
         They are computed in float32 from angles in [-2 pi, 2 pi] (reduced there if need be):
         8 times faster than float64 and off by < 5e-7 rad, a fraction of a micrometre per metre
         of limb (Blender itself poses in float32). The matrices are built in float64.
         """
-        angles = np.empty(columns.shape, np.float32)
+        columns, angles = work.columns, work.angles
         limit = 2.0 * np.pi / self.angle_scale
         if columns.max(initial=0.0) <= limit and columns.min(initial=0.0) >= -limit:
             np.multiply(columns, self.angle_scale, out=angles, casting="same_kind")
@@ -365,7 +400,23 @@ class Chain:
             radians = columns * self.angle_scale
             radians -= np.rint(radians * (0.5 / np.pi)) * (2.0 * np.pi)
             angles[:] = radians
-        return np.cos(angles).astype(float), np.sin(angles).astype(float)
+        for function, result in ((np.cos, work.cos), (np.sin, work.sin)):
+            function(angles, out=work.trig)
+            result[...] = work.trig
+
+
+class _Work:
+    """The arrays that one chunk of n frames is posed in (see Chain)."""
+
+    def __init__(self, n_columns, n_joints, n_worlds, n):
+        self.n = n
+        self.columns, self.cos, self.sin = (np.empty((n_columns, n)) for _ in range(3))
+        self.angles, self.trig = (np.empty((n_columns, n), np.float32) for _ in range(2))
+        self.turning = np.empty(n_columns, bool)  # which columns are not 0 on every frame
+        self.heads = np.empty((n_joints, 3, n))
+        self.worlds = np.empty((n_worlds, 3, 3, n))
+        self.turned, self.product = np.empty((3, n)), np.empty((3, n))
+        self.unturned = np.empty((3, 3, n))
 
 
 def _columns_of(matrix, n):
@@ -373,34 +424,66 @@ def _columns_of(matrix, n):
     return np.broadcast_to(matrix.T[:, :, None], (3, 3, n))
 
 
-def _times(world, matrix):
-    """world @ matrix for a constant matrix, in the column layout."""
-    return np.dot(matrix.T, world.reshape(3, -1)).reshape(world.shape)
+def _times(world, matrix, work, out):
+    """out = world @ matrix for a constant matrix, in the column layout."""
+    for k in range(3):
+        _weighted_sum(matrix[:, k], world, work, out[k])
 
 
-def _displace(world, joint, columns):
-    """world @ (offset + translation columns), (3, frames)."""
-    if any(joint.offset):
-        moved = np.dot(np.asarray(joint.offset, dtype=float), world.reshape(3, -1)).reshape(world.shape[1:])
-    else:
-        moved = np.zeros(world.shape[1:])
+def _displace(world, joint, work, out):
+    """out = world @ (offset + translation columns), (3, frames)."""
+    _weighted_sum(joint.offset, world, work, out)
     for axis, column in joint.translation:
-        moved += world[axis] * columns[column]
-    return moved
+        np.multiply(world[axis], work.columns[column], out=work.product)
+        out += work.product
 
 
-def _turn(world, joint, cos, sin):
-    """world @ pre @ R(axis_1) @ R(axis_2) ... @ post, in the column layout."""
-    world = _times(world, joint.pre) if joint.pre is not None else np.array(world)
+def _weighted_sum(weights, vectors, work, out):
+    """out = sum of weights[i] * vectors[i], leaving out the zero weights (exactly: they add nothing).
+
+    Element by element, so that a frame's result does not depend on where its chunk starts, as
+    the blocked kernels of a matrix product's library may.
+    """
+    terms = [(float(weight), vector) for weight, vector in zip(weights, vectors) if weight]
+    if not terms:
+        out[...] = 0.0
+        return
+    np.multiply(terms[0][1], terms[0][0], out=out)
+    for weight, vector in terms[1:]:
+        np.multiply(vector, weight, out=work.product)
+        out += work.product
+
+
+def _turn(world, joint, work, out):
+    """out = world @ pre @ R(axis_1) @ R(axis_2) ... @ post, in the column layout.
+
+    The first turn reads `world` itself: only the column it leaves alone is copied. Columns
+    that are 0 on every frame of the chunk (unused channels: a third of a CMU BVH) turn nothing.
+    """
+    if joint.pre is not None:
+        _times(world, joint.pre, work, out)
+        world = out
+    turned, product = work.turned, work.product
     for axis, column in joint.rotation:
+        if not work.turning[column]:
+            continue  # all its angles are 0: the turn changes nothing, exactly
         p, q = _PLANES[axis]
-        a, b, c, s = world[p], world[q], cos[column], sin[column]
-        turned = c * a
-        turned += s * b
-        b *= c
-        b -= s * a
-        a[...] = turned
-    return _times(world, joint.post) if joint.post is not None else world
+        a, b, c, s = world[p], world[q], work.cos[column], work.sin[column]
+        np.multiply(c, a, out=turned)
+        np.multiply(s, b, out=product)
+        turned += product
+        np.multiply(b, c, out=out[q])
+        np.multiply(s, a, out=product)
+        out[q] -= product
+        out[p] = turned
+        if world is not out:
+            out[axis] = world[axis]
+            world = out
+    if world is not out:
+        out[...] = world
+    if joint.post is not None:
+        work.unturned[...] = out
+        _times(work.unturned, joint.post, work, out)
 
 
 def to_z_up(points, units):

@@ -37,14 +37,17 @@ from . import (
     ChainJoint,
     check_number,
     check_size,
+    count_lines,
     decode,
     in_range,
     last_line,
     lengthen_zero_bones,
     line_end,
+    parallel,
     parse_count,
     read_bytes,
     resolve_units,
+    text_end,
     text_lines,
     to_z_up,
 )
@@ -122,11 +125,18 @@ def read_asf(path):
                        tuple(root_position), length_unit, angle_unit, mass, str(path))
 
 
-def read_asf_amc(asf_path, amc_path, units=None, fps=AMC_DEFAULT_FPS, warnings=None):
-    """Joint positions (bone heads) of an AMC motion on its ASF skeleton, metres, Z up."""
-    skeleton, values, chain = _load(asf_path, amc_path, units, warnings)
-    positions = np.empty((len(values), len(skeleton.bones), 3))
-    chain.write_positions(values, positions)
+def read_asf_amc(asf_path, amc_path, units=None, fps=AMC_DEFAULT_FPS, warnings=None, workers=1):
+    """Joint positions (bone heads) of an AMC motion on its ASF skeleton, metres, Z up.
+
+    A big file is read by up to `workers` processes (None: one per CPU; see `parallel`).
+    """
+    skeleton, amc, chain = _load(asf_path, amc_path, units, warnings)
+    blocks = parallel.block_count(workers, len(amc.data) - amc.start)
+    positions = amc.positions_in_blocks(chain, blocks) if blocks > 1 else None
+    if positions is None:
+        values = amc.values()
+        positions = np.empty((len(values), len(skeleton.bones), 3))
+        chain.write_positions(values, positions)
     return Motion(positions, skeleton.names, skeleton.parents, float(fps), source=str(amc_path))
 
 
@@ -136,7 +146,8 @@ def read_amc_rig(asf_path, amc_path, units=None, fps=AMC_DEFAULT_FPS, warnings=N
     `rig.units` is the metres per file unit used and `rig.warnings` says how it was chosen.
     """
     notes = []
-    skeleton, values, chain = _load(asf_path, amc_path, units, notes)
+    skeleton, amc, chain = _load(asf_path, amc_path, units, notes)
+    values = amc.values()
     units = chain.units
     local = np.empty((len(values), len(skeleton.bones), 3, 3))
     root = np.empty((len(values), 3))
@@ -152,12 +163,12 @@ def read_amc_rig(asf_path, amc_path, units=None, fps=AMC_DEFAULT_FPS, warnings=N
 
 
 def _load(asf_path, amc_path, units, warnings):
-    """The skeleton, the AMC's numbers and the Chain that poses them."""
+    """The skeleton, the AMC text (its header read) and the Chain that poses its numbers."""
     skeleton = read_asf(asf_path)
-    values, angle_scale = read_amc_values(amc_path, skeleton)
+    amc = _Amc(amc_path, skeleton)
     points = np.concatenate([skeleton.rest_heads(), skeleton.rest_tails()])
     units = resolve_units(units, points, skeleton.unit_candidates(), warnings)
-    return skeleton, values, _chain(skeleton, angle_scale, units)
+    return skeleton, amc, _chain(skeleton, amc.angle_scale, units)
 
 
 def _chain(skeleton, angle_scale, units):
@@ -330,25 +341,58 @@ def _hierarchy(path, lines, bones, bone_lines):
 # ---------------------------------------------------------------------------------------- AMC
 
 
-def read_amc_values(path, skeleton):
-    """The AMC's numbers (frames, columns) in skeleton order (see `columns`), and the angle scale.
+class _Amc:
+    """An AMC file's text, its header read: the angle scale, and where the frames start."""
 
-    Frames whose lines come in the same order as the first frame's (all real files) are parsed
-    in bulk; anything else goes through a line-by-line parser, which also names the line, frame
-    and bone of every error.
-    """
-    data = read_bytes(path)
-    first = _FIRST_FRAME.search(data)
-    if not first:
-        raise MotionFileError(path, "no frames: no line holds just a frame number", line=last_line(data))
-    angle_scale = _amc_header(path, data[:first.start()], skeleton)
-    line = data.count(b"\n", 0, first.start()) + 1
-    lines_per_frame = 1 + sum(bool(bone.dofs) for bone in skeleton.bones)  # its number, its moving bones
-    check_size(path, (data.count(b"\n", first.start()) + 1) // lines_per_frame, len(skeleton.bones), line)
-    values = _bulk_values(data, first.start(), skeleton)
-    if values is None:
-        values = _line_values(path, data, first.start(), line, skeleton)
-    return values, angle_scale
+    def __init__(self, path, skeleton):
+        self.path, self.skeleton = path, skeleton
+        self.data = data = read_bytes(path)
+        first = _FIRST_FRAME.search(data)
+        if not first:
+            raise MotionFileError(path, "no frames: no line holds just a frame number", line=last_line(data))
+        self.start = first.start()
+        self.angle_scale = _amc_header(path, data[:self.start], skeleton)
+        self.line = data.count(b"\n", 0, self.start) + 1
+        lines_per_frame = 1 + sum(bool(bone.dofs) for bone in skeleton.bones)  # its number, its moving bones
+        check_size(path, (count_lines(data, self.start) + 1) // lines_per_frame, len(skeleton.bones), self.line)
+
+    def values(self):
+        """The numbers (frames, columns) in skeleton order (see `columns`).
+
+        Frames whose lines come in the same order as the first frame's (all real files) are
+        parsed in bulk; anything else goes through a line-by-line parser, which also names the
+        line, frame and bone of every error.
+        """
+        found = _bulk_values(self.data, self.start, self.skeleton)
+        if found is None:
+            return _line_values(self.path, self.data, self.start, self.line, self.skeleton)
+        return found[1]
+
+    def positions_in_blocks(self, chain, n_blocks):
+        """The positions, each of `n_blocks` blocks of whole frames posed by its own process; None
+        unless every frame repeats the first one's lines and their numbers count up by one."""
+        layout, _ = _first_frame_layout(self.data, self.start, self.skeleton)
+        if layout is None:
+            return None
+        per_frame = 1 + len(layout)
+        blocks = parallel.line_blocks(self.data, self.start, text_end(self.data, self.start), n_blocks,
+                                      lines_per_block=per_frame)
+        if blocks[-1][3] % per_frame:
+            return None
+        positions = parallel.shared_empty((blocks[-1][3] // per_frame, len(self.skeleton.bones), 3))
+
+        def pose_block(block):
+            """The number of the block's first frame, after posing its frames."""
+            start, stop, first, after = block
+            found = _bulk_values(self.data, start, self.skeleton, stop)
+            if found is None or len(found[1]) != (after - first) // per_frame:
+                return None
+            number, values = found
+            chain.write_positions(values, positions[first // per_frame:after // per_frame])
+            return number - first // per_frame
+
+        numbers = parallel.fork_map(pose_block, blocks)
+        return positions if numbers[0] is not None and numbers == numbers[:1] * len(numbers) else None
 
 
 def _amc_header(path, header, skeleton):
@@ -383,20 +427,22 @@ def _first_frame_layout(data, start, skeleton):
     return None, size
 
 
-def _bulk_values(data, start, skeleton):
-    """The numbers of every frame in bulk, or None unless every frame repeats the first's layout.
+def _bulk_values(data, start, skeleton, stop=None):
+    """(first frame's number, the numbers of every frame in data[start:stop]) in bulk, or None
+    unless every frame repeats the first's layout and the frame numbers count up by one.
 
     Chunk by chunk of whole frames, in a copy of the text the bone names (checked to be the
     expected ones, line by line) and the line ends inside a frame become spaces, so that each
     frame is one row of numbers for np.loadtxt: the frame number, then the bones' values.
     """
     layout, frame_bytes = _first_frame_layout(data, start, skeleton)
-    end = len(data)
-    while data[end - 1] in b" \t\r\n":
-        end -= 1
-    per_frame = 1 + len(layout or ())
-    n_lines = data.count(b"\n", start, end) + 1
-    if layout is None or n_lines % per_frame:
+    end = text_end(data, start) if stop is None else stop
+    if layout is None or end <= start:
+        return None
+    per_frame = 1 + len(layout)
+    lacks_line_end = data[end - 1] != ord("\n")
+    n_lines = count_lines(data, start, end) + lacks_line_end
+    if n_lines % per_frame:
         return None
     names = [np.frombuffer(raw, np.uint8) for _, raw, _ in layout]
     order = 1 + _order(layout, skeleton)
@@ -404,10 +450,10 @@ def _bulk_values(data, start, skeleton):
     chunk_bytes = max(CHUNK_BYTES, 4 * frame_bytes)
     done, first_frame = 0, None
     while done < len(values):
-        stop = line_end(data, start + chunk_bytes, end)
-        last = stop == end  # it gets the line end the file may lack
-        text = np.empty(stop - start + last, np.uint8)
-        text[:stop - start] = np.frombuffer(data, np.uint8, stop - start, start)
+        chunk_end = line_end(data, start + chunk_bytes, end)
+        added = chunk_end == end and lacks_line_end  # the line end the file lacks
+        text = np.empty(chunk_end - start + added, np.uint8)
+        text[:chunk_end - start] = np.frombuffer(data, np.uint8, chunk_end - start, start)
         text[-1] = ord("\n")
         line_ends = np.flatnonzero(text == ord("\n"))
         line_ends = line_ends[:len(line_ends) // per_frame * per_frame].reshape(-1, per_frame)
@@ -420,7 +466,7 @@ def _bulk_values(data, start, skeleton):
         values[done:done + len(rows)] = rows[:, order]
         done += len(rows)
         start += line_ends[-1, -1] + 1
-    return values
+    return int(first_frame), values
 
 
 def _frame_rows(text, line_ends, names):
