@@ -16,6 +16,7 @@ from .detectors import DEFAULT_METHOD, DETECTORS, detect
 from .errors import KeyposeError
 from .evaluate import evaluate_dir, format_table, table_sections
 from .io import read_motion
+from .memory import small_pages
 
 
 def _add_input(p):
@@ -137,6 +138,7 @@ def _report(args):
     print(f"{args.out}: {len(sections)} motions")
 
 
+@small_pages()
 def main(argv=None):
     args = _parser().parse_args(argv)
     try:

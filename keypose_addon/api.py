@@ -18,6 +18,7 @@ import numpy as np
 from ..core.detectors import DEFAULT_METHOD, KeyPoses
 from ..core.detectors import detect as core_detect
 from ..core.errors import KeyposeError, MotionError
+from ..core.memory import small_pages
 from ..core.reduce import find_contacts
 from ..core.skeleton import BODY_POINTS
 from . import compression, fastsample, guards, sampling, writing
@@ -36,6 +37,7 @@ def frame_range(obj, frame_start=None, frame_end=None):
     return int(frame_start), int(frame_end)
 
 
+@small_pages()
 def sample(obj, frame_start=None, frame_end=None, exact=None, progress=None, warnings=None):
     """World positions of `obj`'s bone heads (metres, Z up) as a core Motion.
 
@@ -57,6 +59,7 @@ def sample(obj, frame_start=None, frame_end=None, exact=None, progress=None, war
     return sampling.sample_exact(obj, start, end, progress)
 
 
+@small_pages()
 def detect(obj, method=DEFAULT_METHOD, frame_start=None, frame_end=None, body_map=None, exact=None,
            progress=None, **params):
     """Key poses of `obj`'s motion by `method`, remembered on the armature for `reduce`.
@@ -127,6 +130,7 @@ def stored_keyposes(obj):
     return keyposes
 
 
+@small_pages()
 def reduce(obj, keyposes=None, in_place=False, max_error_cm=None, n_frames=None, ratio=None,
            keep_contacts=False, exact=None, progress=None):
     """Reduce the action to keys on the key poses (and the range's first and last frame).

@@ -10,6 +10,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from ..errors import MotionError, ParameterError
+from ..memory import small_pages
 
 
 @dataclass(frozen=True)
@@ -132,6 +133,7 @@ def get_detector(method, **params):
     return cls(**params)
 
 
+@small_pages()
 def detect(motion, method, body_map=None, **params):
     """Run the named method with its parameters on a Motion."""
     return get_detector(method, **params).detect(motion, body_map)

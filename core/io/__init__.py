@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MotionFileError, ParameterError
+from ..memory import small_pages
 from ..motion import Motion
 from ..rotations import Y_UP_TO_Z_UP
 
@@ -42,6 +43,7 @@ _PLANES = ((1, 2), (2, 0), (0, 1))
 AXES = "xyz"
 
 
+@small_pages()
 def read_motion(path, asf=None, units=None, fps=None, warnings=None, workers=1):
     """Joint positions of a .bvh file, or of an .amc file with its ASF skeleton.
 
@@ -65,6 +67,7 @@ def read_motion(path, asf=None, units=None, fps=None, warnings=None, workers=1):
                         warnings=warnings, workers=workers)
 
 
+@small_pages()
 def read_rig(path, asf=None, units=None, fps=None, warnings=None):
     """The Rig (rest pose, root path, local rotations) of a .bvh or .amc file; see `read_motion`."""
     from .asfamc import read_amc_rig
