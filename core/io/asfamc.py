@@ -382,7 +382,8 @@ class _Amc:
         positions = parallel.shared_empty((blocks[-1][3] // per_frame, len(self.skeleton.bones), 3))
 
         def pose_block(block):
-            """The number of the block's first frame, after posing its frames."""
+            """Pose the block's frames; the number they give the file's first frame (the
+            block's first number less the frames before it): the same for every block."""
             start, stop, first, after = block
             found = _bulk_values(self.data, start, self.skeleton, stop)
             if found is None or len(found[1]) != (after - first) // per_frame:

@@ -24,7 +24,7 @@ def block_count(workers, n_bytes):
     """How many processes read n_bytes of text when the caller allows `workers` (None: one per CPU)."""
     if sys.platform != "linux":
         return 1
-    workers = os.cpu_count() or 1 if workers is None else int(workers)
+    workers = (os.cpu_count() or 1) if workers is None else int(workers)
     return max(1, min(workers, n_bytes // MIN_BLOCK_BYTES))
 
 
@@ -42,20 +42,30 @@ def fork_map(task, items):
     """
     context = multiprocessing.get_context("fork")
     children = []
-    for item in items[1:]:
-        receive, send = context.Pipe(duplex=False)
-        child = context.Process(target=_send, args=(task, item, send), daemon=True)
-        child.start()
-        send.close()
-        children.append((child, receive))
-    results = [_result(task, item) for item in items[:1]]
-    for child, receive in children:
-        try:
-            results.append(receive.recv())
-        except EOFError:
-            results.append(None)
-        child.join()
-    return results
+    try:
+        for item in items[1:]:
+            receive, send = context.Pipe(duplex=False)
+            child = context.Process(target=_send, args=(task, item, send), daemon=True)
+            child.start()
+            send.close()
+            children.append((child, receive))
+        results = [_result(task, item) for item in items[:1]]
+        return results + [_received(receive) for _, receive in children]
+    except BaseException:  # interrupted: the children's work is wasted
+        for child, _ in children:
+            child.terminate()
+        raise
+    finally:
+        for child, receive in children:
+            child.join()
+            receive.close()
+
+
+def _received(receive):
+    try:
+        return receive.recv()
+    except EOFError:  # the child died
+        return None
 
 
 def _result(task, item):

@@ -1,6 +1,7 @@
 """Reading a file in blocks, one forked process each: the same positions as one process, and the
 same errors, named by the same line and frame."""
 
+import os
 import re
 import sys
 
@@ -122,3 +123,16 @@ def test_how_many_blocks(monkeypatch):
     assert parallel.block_count(None, 10 * parallel.MIN_BLOCK_BYTES) == (2 if linux else 1)
     monkeypatch.setattr(parallel.sys, "platform", "darwin")
     assert parallel.block_count(4, 10 * parallel.MIN_BLOCK_BYTES) == 1
+
+
+@needs_fork
+def test_a_block_that_raises_or_whose_process_dies_gives_none():
+    def task(item):
+        if item == 1:
+            os._exit(3)  # the process dies without a word
+        if item == 2:
+            raise ValueError(item)
+        return item * 10
+
+    assert parallel.fork_map(task, [0, 1, 2, 3]) == [0, None, None, 30]
+    assert parallel.fork_map(task, [2, 3]) == [None, 30]  # in this process too
