@@ -581,17 +581,17 @@ class ArmatureModel:
             stop = min(n, start + FRAME_CHUNK)
             part = {k: np.asarray(v)[start:stop] for k, v in channels.items()}
             _, heads = self._solver.pose(part, stop - start, heads_only=True)  # (J, n, 3), solver's order
+            heads = heads[self._solver.place]  # bone by bone: a block each, where scattering into `out` is slow
             moving = self.object_parent.ndim == 3 or any(key[0] is None for key in part)
             world = self._object_matrices(part, start, stop - start if moving else 1)  # (n or 1, 4, 4)
-            bones = self._solver.order
             if not moving:  # one BLAS product (none for an object at the origin), then frame-major
                 posed = heads if np.array_equal(world[0], np.eye(4)) else (
                     heads.reshape(-1, 3) @ world[0, :3, :3].T.astype(np.float32) + world[0, :3, 3])
-                out[start:stop, bones] = posed.reshape(heads.shape).transpose(1, 0, 2)
+                out[start:stop] = posed.reshape(heads.shape).transpose(1, 0, 2)
                 continue
             for k in range(3):  # world @ head, bone-major to frame-major in the same pass
-                out[start:stop, bones, k] = (heads[..., 0] * world[:, k, 0] + heads[..., 1] * world[:, k, 1]
-                                             + heads[..., 2] * world[:, k, 2] + world[:, k, 3]).T
+                out[start:stop, :, k] = (heads[..., 0] * world[:, k, 0] + heads[..., 1] * world[:, k, 1]
+                                         + heads[..., 2] * world[:, k, 2] + world[:, k, 3]).T
         return out
 
     def pose_matrices(self, channels, n_frames=None):
