@@ -461,7 +461,7 @@ def _turn(world, joint, work, out):
     """out = world @ pre @ R(axis_1) @ R(axis_2) ... @ post, in the column layout.
 
     The first turn reads `world` itself: only the column it leaves alone is copied. Columns
-    that are 0 on every frame of the chunk (unused channels: a third of a CMU BVH) turn nothing.
+    that are 0 on every frame of the chunk (unused channels: a quarter of a CMU BVH) turn nothing.
     """
     if joint.pre is not None:
         _times(world, joint.pre, work, out)

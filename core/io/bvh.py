@@ -159,7 +159,7 @@ class _Bvh:
             return None
         positions = parallel.shared_empty((self.n_frames, len(self.names), 3))
 
-        def pose_block(block):
+        def pose_block(block):  # an error in it is named by the one-process reread
             start, stop, done, after = block
             for values in numeric_rows(path, data, start, self.data_line, self.n_columns, stop=stop):
                 chain.write_positions(values, positions[done:done + len(values)])
