@@ -391,18 +391,18 @@ class Chain:
     def _cos_sin(self, work):
         """cos and sin of all the frames' numbers as angles (the few positions among them do no harm).
 
-        They are computed in float32 from angles in [-2 pi, 2 pi] (reduced there if need be):
+        They are computed in float32 from angles in [-2 pi, 2 pi], those beyond first reduced
+        there in float64, each on its own so that its result does not depend on its chunk:
         8 times faster than float64 and off by < 5e-7 rad, a fraction of a micrometre per metre
         of limb (Blender itself poses in float32). The matrices are built in float64.
         """
         columns, angles = work.columns, work.angles
-        limit = 2.0 * np.pi / self.angle_scale
-        if columns.max(initial=0.0) <= limit and columns.min(initial=0.0) >= -limit:
-            np.multiply(columns, self.angle_scale, out=angles, casting="same_kind")
-        else:
-            radians = columns * self.angle_scale
+        np.multiply(columns, self.angle_scale, out=angles, casting="same_kind")
+        outside = np.greater(np.abs(angles, out=work.trig), 2.0 * np.pi, out=work.outside)
+        if outside.any():
+            radians = columns[outside] * self.angle_scale
             radians -= np.rint(radians * (0.5 / np.pi)) * (2.0 * np.pi)
-            angles[:] = radians
+            angles[outside] = radians
         for function, result in ((np.cos, work.cos), (np.sin, work.sin)):
             function(angles, out=work.trig)
             result[...] = work.trig
@@ -416,6 +416,7 @@ class _Work:
         self.columns, self.cos, self.sin = (np.empty((n_columns, n)) for _ in range(3))
         self.angles, self.trig = (np.empty((n_columns, n), np.float32) for _ in range(2))
         self.turning = np.empty(n_columns, bool)  # which columns are not 0 on every frame
+        self.outside = np.empty((n_columns, n), bool)  # which angles are beyond a turn
         self.heads = np.empty((n_joints, 3, n))
         self.worlds = np.empty((n_worlds, 3, 3, n))
         self.turned, self.product = np.empty((3, n)), np.empty((3, n))
