@@ -398,8 +398,9 @@ class Chain:
         """
         columns, angles = work.columns, work.angles
         np.multiply(columns, self.angle_scale, out=angles, casting="same_kind")
-        outside = np.greater(np.abs(angles, out=work.trig), 2.0 * np.pi, out=work.outside)
-        if outside.any():
+        limit = 2.0 * np.pi / self.angle_scale
+        if columns.max(initial=0.0) > limit or columns.min(initial=0.0) < -limit:
+            outside = np.abs(columns) > limit
             radians = columns[outside] * self.angle_scale
             radians -= np.rint(radians * (0.5 / np.pi)) * (2.0 * np.pi)
             angles[outside] = radians
@@ -416,7 +417,6 @@ class _Work:
         self.columns, self.cos, self.sin = (np.empty((n_columns, n)) for _ in range(3))
         self.angles, self.trig = (np.empty((n_columns, n), np.float32) for _ in range(2))
         self.turning = np.empty(n_columns, bool)  # which columns are not 0 on every frame
-        self.outside = np.empty((n_columns, n), bool)  # which angles are beyond a turn
         self.heads = np.empty((n_joints, 3, n))
         self.worlds = np.empty((n_worlds, 3, 3, n))
         self.turned, self.product = np.empty((3, n)), np.empty((3, n))

@@ -43,6 +43,7 @@ def test_blocks_are_whole_lines_and_count_them(parts, per_block):
     for (a, b, first, after), following in zip(blocks, blocks[1:] + [(end,)]):
         assert b == following[0] and (b == end or data[b - 1:b] == b"\n")
         assert first % per_block == 0 and data[a:b].split(b"\n")[:after - first] == lines[first:after]
+    assert [first for _, _, first, _ in blocks[1:]] == [after for _, _, _, after in blocks[:-1]]
     assert blocks[-1][3] == len(lines) == 61
 
 
