@@ -6,10 +6,16 @@ touch of such a buffer then waits on memory compaction (numpy issue 31590): on t
 machine, the first write to a fresh 320 MB array took 0.8 s with the advice and 0.1 s without.
 Keypose allocates and frees arrays of hundreds of MB over and over, so `small_pages` turns the
 advice off while Keypose runs and restores numpy's setting after.
+
+Work in threads (core/threads.py) allocates from a malloc arena per thread, and glibc keeps what
+is freed there, up to tens of MB an arena after numpy's big temporaries: `give_back` returns it
+to the system once the threads are done (on glibc; elsewhere it does nothing).
 """
 
 import contextlib
+import ctypes
 import importlib
+import sys
 
 
 def _advice_switch():
@@ -34,3 +40,22 @@ def small_pages():
         yield
     finally:
         switch(before)
+
+
+def _malloc_trim():
+    """glibc's malloc_trim, or None (another C library, another system)."""
+    if not sys.platform.startswith("linux"):
+        return None
+    try:
+        return ctypes.CDLL(None).malloc_trim
+    except (OSError, AttributeError):
+        return None
+
+
+_TRIM = _malloc_trim()
+
+
+def give_back():
+    """Return the memory freed in every malloc arena to the system."""
+    if _TRIM is not None:
+        _TRIM(0)

@@ -32,7 +32,7 @@ API
     model.pose_matrices(channels) -> (T, J, 4, 4)          # pose_bone.matrix (armature space)
     model.object_matrices(channels) -> (T, 4, 4)           # the armature's matrix_world
         channels {channel key: (T,) array}; a missing channel takes `static`. Frames are solved
-        FRAME_CHUNK at a time, so memory beyond the result stays small.
+        FRAME_CHUNK at a time, in a thread per CPU, so memory beyond the result stays small.
 
     Rotations (vectorised over leading axes, as Blender converts them): quaternion_matrix
     (normalised first; zero is (0, 1, 0, 0)), euler_matrix_blender(angles, order),
@@ -44,6 +44,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import MotionError
+from .threads import thread_map
 
 # Keyframe.interpolation enum values (Blender's BEZT_IPO_*); the easing modes fall back
 CONSTANT, LINEAR, BEZIER = 0, 1, 2
@@ -65,7 +66,7 @@ DEFAULTS = {"location": (0, 0, 0), "rotation_quaternion": (1, 0, 0, 0), "rotatio
 EULER_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
 ROTATION_MODES = EULER_ORDERS + ("QUATERNION", "AXIS_ANGLE")
 INHERIT_SCALE_MODES = ("FULL", "FIX_SHEAR", "ALIGNED", "AVERAGE", "NONE", "NONE_LEGACY")
-FRAME_CHUNK = 2048  # FK runs over this many frames at a time, so memory stays bounded
+FRAME_CHUNK = 4096  # FK runs over this many frames at a time (a thread each), so memory stays bounded
 
 
 # ---------------------------------------------------------------------------------------------
@@ -577,22 +578,25 @@ class ArmatureModel:
         """World positions (T, J, 3) of the bone heads: obj.matrix_world @ pose_bone.head."""
         n = self.n_frames(channels, n_frames)
         out = np.empty((n, len(self.names), 3))
-        for start in range(0, n, FRAME_CHUNK):
-            stop = min(n, start + FRAME_CHUNK)
-            part = {k: np.asarray(v)[start:stop] for k, v in channels.items()}
-            _, heads = self._solver.pose(part, stop - start, heads_only=True)  # (J, n, 3), solver's order
-            heads = heads[self._solver.place]  # bone by bone: a block each, where scattering into `out` is slow
-            moving = self.object_parent.ndim == 3 or any(key[0] is None for key in part)
-            world = self._object_matrices(part, start, stop - start if moving else 1)  # (n or 1, 4, 4)
-            if not moving:  # one BLAS product (none for an object at the origin), then frame-major
-                posed = heads if np.array_equal(world[0], np.eye(4)) else (
-                    heads.reshape(-1, 3) @ world[0, :3, :3].T.astype(np.float32) + world[0, :3, 3])
-                out[start:stop] = posed.reshape(heads.shape).transpose(1, 0, 2)
-                continue
-            for k in range(3):  # world @ head, bone-major to frame-major in the same pass
-                out[start:stop, :, k] = (heads[..., 0] * world[:, k, 0] + heads[..., 1] * world[:, k, 1]
-                                         + heads[..., 2] * world[:, k, 2] + world[:, k, 3]).T
+        thread_map(lambda start: self._heads_into(out, channels, start, min(n, start + FRAME_CHUNK)),
+                   range(0, n, FRAME_CHUNK))
         return out
+
+    def _heads_into(self, out, channels, start, stop):
+        """out[start:stop] = the world bone heads on those frames (a chunk: the chunks run in threads)."""
+        part = {k: np.asarray(v)[start:stop] for k, v in channels.items()}
+        _, heads = self._solver.pose(part, stop - start, heads_only=True)  # (J, n, 3), solver's order
+        heads = heads[self._solver.place]  # bone by bone: a block each, where scattering into `out` is slow
+        moving = self.object_parent.ndim == 3 or any(key[0] is None for key in part)
+        world = self._object_matrices(part, start, stop - start if moving else 1)  # (n or 1, 4, 4)
+        if not moving:  # one BLAS product (none for an object at the origin), then frame-major
+            posed = heads if np.array_equal(world[0], np.eye(4)) else (
+                heads.reshape(-1, 3) @ world[0, :3, :3].T.astype(np.float32) + world[0, :3, 3])
+            out[start:stop] = posed.reshape(heads.shape).transpose(1, 0, 2)
+            return
+        for k in range(3):  # world @ head, bone-major to frame-major in the same pass
+            out[start:stop, :, k] = (heads[..., 0] * world[:, k, 0] + heads[..., 1] * world[:, k, 1]
+                                     + heads[..., 2] * world[:, k, 2] + world[:, k, 3]).T
 
     def pose_matrices(self, channels, n_frames=None):
         """(T, J, 4, 4) pose_bone.matrix (armature space), for all frames at once."""

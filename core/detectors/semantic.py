@@ -32,6 +32,7 @@ import numpy as np
 from ..features import extremality, running_extremes
 from ..peaks import find_peaks, separate
 from ..skeleton import body_size
+from ..threads import cpu_count, thread_map
 from .base import Detector, Param, register
 from .energy import DISTANCE_PAIRS, pair_distances
 
@@ -82,14 +83,18 @@ class SemanticDetector(Detector):
 
     def _detect(self, motion, mapping):
         v = self.values
-        features = whole_body_features(motion, mapping)
+        # one feature at a time: contiguous rows run several times faster, and an hour's
+        # temporaries stay a few features' size; a thread per CPU, summed in order
+        features = np.ascontiguousarray(whole_body_features(motion, mapping).T)
         weights = v["falloff"] ** np.arange(v["scales"])
         widths = [self.frames_of(v["epsilon"] * 2 ** k, motion.fps) for k in range(v["scales"])]
-        # one feature at a time: contiguous columns run several times faster, and an hour's
-        # temporaries stay a column's size
-        curve = sum(w * extremality(column, width, strict=True)
-                    for w, width in zip(weights, widths) for column in np.ascontiguousarray(features.T))
-        curve /= weights.sum() * features.shape[1]
+        terms = [(w, width, feature) for w, width in zip(weights, widths) for feature in features]
+        curve = 0.0
+        for lo in range(0, len(terms), cpu_count()):
+            for part in thread_map(lambda term: term[0] * extremality(term[2], term[1], strict=True),
+                                   terms[lo:lo + cpu_count()]):
+                curve = curve + part
+        curve /= weights.sum() * len(features)
         peaks, prom = find_peaks(curve, min_height=STILL)
         context = self.frames_of(v["context"], motion.fps)
         local_top = np.maximum(*running_extremes(curve, context, np.maximum))[peaks]

@@ -7,7 +7,7 @@ against the definitions: cubic Béziers, rotation compositions, and FK written o
 import numpy as np
 import pytest
 
-from core import posefk
+from core import posefk, threads
 from core.errors import MotionError
 from core.posefk import ArmatureModel, FCurveKeys, evaluate_fcurve, evaluate_fcurves
 from core.rotations import axis_rotation
@@ -224,6 +224,16 @@ def test_frames_are_solved_in_chunks_alike(monkeypatch):
     whole = arm.positions(channels)
     monkeypatch.setattr(posefk, "FRAME_CHUNK", 7)
     assert np.allclose(arm.positions(channels), whole)
+
+
+@pytest.mark.parametrize("cpus", [1, 2, 5])
+def test_forward_kinematics_in_threads_is_one_threads(monkeypatch, cpus):
+    arm, channels = model(), random_channels(300, 11)
+    monkeypatch.setattr(posefk, "FRAME_CHUNK", 17)
+    monkeypatch.setattr(threads, "cpu_count", lambda: 1)
+    alone = arm.positions(channels)
+    monkeypatch.setattr(threads, "cpu_count", lambda: cpus)
+    assert np.array_equal(arm.positions(channels), alone)
 
 
 def test_a_connected_bone_ignores_its_location():

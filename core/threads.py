@@ -1,0 +1,33 @@
+"""Array work split over a thread per CPU.
+
+numpy lets go of the GIL inside its loops, so the chunks of one array computation (forward
+kinematics of a long take, a few thousand frames a chunk) run on every core at once in threads:
+inside Blender too, where forking the process is no option.
+"""
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+from .memory import give_back
+
+
+def cpu_count():
+    """The CPUs this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
+def thread_map(task, items):
+    """[task(item) for item in items], in a thread per CPU (here, with one item or one CPU). The
+    first exception a task raises is raised here, once the tasks started have finished."""
+    items = list(items)
+    workers = min(cpu_count(), len(items))
+    if workers < 2:
+        return [task(item) for item in items]
+    try:
+        with ThreadPoolExecutor(workers, thread_name_prefix="keypose") as pool:
+            return list(pool.map(task, items))
+    finally:
+        give_back()  # what the threads' arenas keep of their temporaries

@@ -1,0 +1,50 @@
+"""Array work in a thread per CPU (core/threads.py): the results are those of one thread."""
+
+import threading
+
+import numpy as np
+import pytest
+
+from core import threads
+from core.detectors import detect
+from core.synth import keypose_motion
+
+
+def test_results_come_in_order_from_several_threads(monkeypatch):
+    monkeypatch.setattr(threads, "cpu_count", lambda: 3)
+    barrier = threading.Barrier(3, timeout=10)  # passes only if three tasks run at once
+
+    def task(i):
+        barrier.wait()
+        return i * i, threading.get_ident()
+
+    results = threads.thread_map(task, range(3))
+    assert [r for r, _ in results] == [0, 1, 4]
+    assert len({ident for _, ident in results}) == 3
+
+
+def test_a_task_that_raises_raises_here(monkeypatch):
+    monkeypatch.setattr(threads, "cpu_count", lambda: 2)
+
+    def task(i):
+        if i == 3:
+            raise ValueError("frame 3 is bad")
+        return i
+
+    with pytest.raises(ValueError, match="frame 3"):
+        threads.thread_map(task, range(6))
+
+
+def test_one_cpu_runs_here(monkeypatch):
+    monkeypatch.setattr(threads, "cpu_count", lambda: 1)
+    assert threads.thread_map(lambda i: threading.get_ident(), range(4)) == [threading.get_ident()] * 4
+
+
+def test_the_semantic_detector_in_threads_is_one_threads(monkeypatch):
+    motion, _ = keypose_motion(n_keyposes=8, seed=4)
+    monkeypatch.setattr(threads, "cpu_count", lambda: 1)
+    alone = detect(motion, "semantic")
+    monkeypatch.setattr(threads, "cpu_count", lambda: 3)
+    threaded = detect(motion, "semantic")
+    assert list(threaded.frames) == list(alone.frames) and len(alone.frames) > 0
+    assert np.array_equal(threaded.curve, alone.curve)
