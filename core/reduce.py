@@ -59,6 +59,9 @@ SLIDE_PASSES = 2  # rounds of moving kept frames to better places, then pruning,
 SLIDE_CANDIDATES = 8  # places tried for a kept frame between its neighbours
 BALANCED_SPLIT = 4  # a segment with more kept frames inside is split at the middle one
 CACHED_SEGMENT = 2048  # segments up to this many frames keep their operators (at most 1024 of them)
+POWER_BLOCK = 1024  # frames a block of the power sums that long segments are fitted from
+BINOMIAL = np.array([[1, 0, 0, 0], [1, 1, 0, 0], [1, 2, 1, 0], [1, 3, 3, 1]], dtype=np.float64)  # C(k, m)
+POWER_SHIFT = np.maximum(np.arange(4)[:, None] - np.arange(4), 0)  # k - m
 STRAIGHT = np.array([[2 / 3, 1 / 3], [1 / 3, 2 / 3]])  # the inner handles of a straight line, from its keys
 
 
@@ -265,6 +268,9 @@ class Reduction:
     original: the positions that `positions(values)` gives, where the caller has them already
     (without them they are posed again wherever an error is measured).
 
+    `values` laid out channel-major (a transposed (C, T) array, as Blender's channels are read)
+    are fitted faster: a segment of a channel is then contiguous. `fitted` takes their layout.
+
     It starts with every channel keyed on every kept frame (where it deviates at all there):
     `refine` or `grow_to` choose the frames so, then `thin` takes each channel's keys off the
     kept frames where it does not need them, and `fix` answers errors measured after writing.
@@ -306,6 +312,7 @@ class Reduction:
         self.fitted = np.empty_like(self.values)
         self.errors_cm = np.empty((n_frames, n_joints), dtype=self.values.dtype)
         self._dirty = np.zeros(n_frames, dtype=bool)
+        self._block_powers = None  # see _moments
         self._rebuild(every_frame=True)
 
     def _frame(self, f):
@@ -658,16 +665,33 @@ class Reduction:
         tolerance on `frames`: then they do on the segment, which need not be fitted to know."""
         if b - a <= CACHED_SEGMENT:
             ctrl = segment_controls(self.values[a:b + 1, channels])
-        else:  # the normal equations summed a block of frames at a time: the take read once
-            long_fit = long_segment_fit(b - a)
-            moments = np.zeros((2, len(channels)))
-            rows = max(1, FIT_ELEMENTS // len(channels))
-            for lo in range(a + 1, b, rows):
-                hi = min(b, lo + rows)
-                moments += long_fit[0][:, lo - a - 1:hi - a - 1] @ self.values[lo:hi, channels]
-            ctrl = _long_controls(long_fit, moments, self.values[[a, b]][:, channels].astype(np.float64))
+        else:  # the normal equations, from the take's power sums: a long segment is not read again
+            ctrl = _long_controls(long_segment_fit(b - a), self._moments(channels, a, b),
+                                  self.values[[a, b]][:, channels].astype(np.float64))
         curve = _bernstein(b - a, frames - a) @ ctrl
         return (np.abs(curve - self.values[frames][:, channels]) > self.tolerance[channels]).any(axis=0)
+
+    def _moments(self, channels, a, b):
+        """The inner handles' basis on the frames between keys a and b, times the channels'
+        values there (2, C): from sums of the values times powers of the frame, Σ (t - a)^k v_t,
+        over whole blocks of POWER_BLOCK frames (summed once a reduction) and frame by frame at
+        either end."""
+        n = b - a
+        first, last = -(-(a + 1) // POWER_BLOCK), b // POWER_BLOCK  # the blocks between the keys
+        ends = [(a + 1, b)]
+        power = np.zeros((4, len(channels)))
+        if last > first:
+            if self._block_powers is None:
+                self._block_powers = _block_powers(self.values)
+            offset = (np.arange(first, last) * POWER_BLOCK - a).astype(np.float64)
+            weights = BINOMIAL * offset[:, None, None] ** POWER_SHIFT  # (t - a)^k = Σ C(k, m) offset^(k-m) τ^m
+            power += np.einsum("bkm,bmc->kc", weights, self._block_powers[first:last][:, :, channels])
+            ends = [(a + 1, first * POWER_BLOCK), (last * POWER_BLOCK, b)]
+        for lo, hi in ends:
+            if hi > lo:
+                power += _powers(np.arange(lo, hi) - a) @ self.values[lo:hi, channels]
+        s1, s2, s3 = power[1] / n, power[2] / n ** 2, power[3] / n ** 3
+        return np.stack([3 * s1 - 6 * s2 + 3 * s3, 3 * s2 - 3 * s3])  # 3s(1-s)², 3s²(1-s)
 
     def _settle(self, stack):
         """Split segments (a, b, channels, fitted) and their halves at the kept frame nearest each
@@ -727,6 +751,21 @@ class Reduction:
             return deviation @ self.influence.T * 100.0
         original = self._positions(self.values[rows], rows) if self.original is None else self.original[rows]
         return joint_errors_cm(original, self._positions(self.fitted[rows], rows))
+
+
+def _powers(t):
+    """(4, len(t)) t^0 .. t^3."""
+    return np.vander(np.asarray(t, dtype=np.float64), 4, increasing=True).T
+
+
+def _block_powers(values):
+    """(blocks, 4, C): Σ τ^m v over each whole block of POWER_BLOCK frames, τ counted from the block's start."""
+    n_blocks = len(values) // POWER_BLOCK
+    powers = _powers(np.arange(POWER_BLOCK))
+    out = np.empty((n_blocks, 4, values.shape[1]))
+    for i in range(n_blocks):
+        out[i] = powers @ values[i * POWER_BLOCK:(i + 1) * POWER_BLOCK]
+    return out
 
 
 def _has(keys, f):

@@ -114,7 +114,8 @@ def reduce_fcurves(fcurves, frames):
 
 def continuous_samples(fcurves, frames, dtype=np.float64):
     """(T, C) the F-curves' values on `frames` (every frame of a range), made continuous so that
-    keys taken from them interpolate the way the original turns.
+    keys taken from them interpolate the way the original turns. Channel-major in memory (the
+    transpose of a (C, T) array): a channel's frames are contiguous, as a reduction reads them.
 
     Euler angles are unwrapped (a 360° jump between two frames would otherwise become a slow
     spin between two keys); each quaternion gets the sign nearest the frame before's, so
@@ -128,7 +129,7 @@ def continuous_samples(fcurves, frames, dtype=np.float64):
     for quaternion in _quaternion_channels(fcurves):
         quaternion_rows = [row[fc.as_pointer()] for fc in quaternion]
         rows[quaternion_rows] = quaternion_continuity(rows[quaternion_rows].T).T
-    return np.ascontiguousarray(rows.T)
+    return rows.T
 
 
 def _unwrap(angles):

@@ -24,6 +24,7 @@ from core.reduce import (
     find_contacts,
     fit_all,
     fit_segment,
+    long_segment_fit,
 )
 from core.rotations import euler_matrix
 from core.synth import keypose_rig
@@ -106,6 +107,31 @@ def test_long_segments_are_fitted_as_short_ones(monkeypatch):
     monkeypatch.setattr("core.reduce.CACHED_SEGMENT", 100)
     for mine, theirs in zip(fit_segment(samples), with_operator, strict=True):
         assert np.abs(mine - theirs).max() < 1e-9 * np.abs(samples).max()
+
+
+@pytest.mark.parametrize("block", [4, 7, 64])
+def test_long_segments_are_tested_from_power_sums_as_from_their_frames(monkeypatch, block):
+    """A long segment's normal equations come from power sums over whole blocks of frames and
+    the frames at either end: the same sums as over its frames, to rounding."""
+    monkeypatch.setattr("core.reduce.POWER_BLOCK", block)
+    values = np.cumsum(np.random.default_rng(5).normal(size=(400, 6)), axis=0)
+    reduction = Reduction(values, None, influence=np.ones((1, 6), dtype=bool))
+    channels = np.array([0, 2, 5])
+    for a, b in [(0, 399), (3, 397), (block, 3 * block), (block - 1, 3 * block + 1), (10, 10 + block), (5, 8)]:
+        direct = long_segment_fit(b - a)[0] @ values[a + 1:b][:, channels]
+        assert np.abs(reduction._moments(channels, a, b) - direct).max() < 1e-9 * np.abs(direct).max()
+
+
+def test_channel_major_values_reduce_as_frame_major_ones(performer):
+    """Blender's channels come channel-major (a transposed array): the reduction's results do not
+    depend on the layout."""
+    reductions = [Reduction(values, performer.positions, performer.truth, performer.sensitivity, performer.influence)
+                  for values in (np.ascontiguousarray(performer.values), np.asfortranarray(performer.values))]
+    for reduction in reductions:
+        reduction.refine(1.0)
+        reduction.thin(0.75, 1.0)
+    assert reductions[0].keys == reductions[1].keys
+    assert np.array_equal(reductions[0].errors_cm, reductions[1].errors_cm)
 
 
 def test_fitted_curves_are_what_blender_plays(performer):
