@@ -9,7 +9,8 @@ throw-away Blender user folder, as the tests do. Measured in one run:
 1. sampling CMU 131_01 (Blender's BVH importer, 994 frames, 31 bones): `api.sample(exact=True)`
    (frame_set per frame) against `exact=False` (the action's F-curves and the armature's forward
    kinematics in numpy), each timed best of several runs, and how far apart they are; and the
-   time to read the action's keys alone (foreach_get), the floor of any sampler from the action;
+   time to read the action's keys alone (as the sampler reads them), the floor of any sampler from
+   the action;
 2. `api.reduce` against `bpy.ops.graph.decimate` (RATIO, to the same number of keys, run in a
    Graph Editor area of the bpy module's window) on the same 131_01 action;
 3. the clip's keys tiled (bulk foreach_set) to `--frames` frames, one key per frame and channel,
@@ -93,9 +94,11 @@ def bench_sampler(bpy, kp, path):
     actions = kp["keypose_addon.actions"]
     fcurves = actions.action_fcurves(*actions.object_action(obj))
 
-    def read_keys():  # what any sampler from the action must do at least: read every key
+    read_co = importlib.import_module(f"{PACKAGE}.keypose_addon.fastsample").read_co
+
+    def read_keys():  # what any sampler from the action must do at least: read every key (as ours does)
         for fc in fcurves:
-            fc.keyframe_points.foreach_get("co", np.empty(2 * len(fc.keyframe_points), dtype=np.float32))
+            read_co(fc)
     keys_s = best_time(read_keys, 15)
     return {"frames": end - start + 1, "exact_s": exact_s, "fast_s": fast_s, "keys_s": keys_s,
             "n_keys": sum(len(fc.keyframe_points) for fc in fcurves), "error": error}
@@ -203,8 +206,8 @@ def main():
         ("sample 131_01, fast (max difference "
          f"{sampler['error']:.1e} of height)", f"{sampler['fast_s'] * 1e3:.2f} ms",
          f"{sampler_ratio:.0f}× (target ≥ {TARGET_SAMPLER_RATIO:.0f}×)"),
-        (f"  of which reading its {sampler['n_keys']} keys (foreach_get, the least any sampler "
-         "from the action does)", f"{sampler['keys_s'] * 1e3:.2f} ms",
+        (f"  of which reading its {sampler['n_keys']} keys (as the sampler does: the least any "
+         "sampler from the action does)", f"{sampler['keys_s'] * 1e3:.2f} ms",
          f"at most {sampler['exact_s'] / sampler['keys_s']:.0f}× for any such sampler"),
         (f"reduce 131_01: ours ({decimate['keys_before']} → {decimate['ours_keys']} keys, "
          f"max {decimate['ours_max_cm']:.1f} cm)", f"{decimate['ours_s'] * 1e3:.0f} ms", ""),

@@ -5,6 +5,7 @@ kinematics of a long take, a few thousand frames a chunk) run on every core at o
 inside Blender too, where forking the process is no option.
 """
 
+import contextlib
 import os
 from concurrent.futures import ThreadPoolExecutor
 
@@ -31,3 +32,14 @@ def thread_map(task, items):
             return list(pool.map(task, items))
     finally:
         give_back()  # what the threads' arenas keep of their temporaries
+
+
+@contextlib.contextmanager
+def background():
+    """`submit(task, *args)` -> a future: a thread to run array work in while this one does what
+    only it may (Blender's data is the main thread's)."""
+    try:
+        with ThreadPoolExecutor(1, thread_name_prefix="keypose") as pool:
+            yield pool.submit
+    finally:
+        give_back()

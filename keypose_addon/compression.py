@@ -29,6 +29,7 @@ from ..core.reduce import (
     contact_bound,
     contact_pins,
 )
+from ..core.threads import background
 from . import fastsample, writing
 from .actions import action_fcurves, object_action
 from .sampling import bone_hierarchy
@@ -221,9 +222,14 @@ def _meet_bound(channels, reduction, measure, original_at, bound, frame_start, w
 
 
 def _measured_errors(measure, original_at, n_frames, frame_start):
-    """(T, J) cm of what `measure(first, last)` samples against `original_at(rows)` (N, J, 3)."""
-    return _by_window(n_frames, lambda rows: joint_errors_cm(
-        original_at(rows), measure(frame_start + rows[0], frame_start + rows[-1]).positions))
+    """(T, J) cm of what `measure(first, last)` samples against `original_at(rows)` (N, J, 3).
+    The original is posed in a thread of its own while `measure` reads the action."""
+    with background() as submit:
+        def window(rows):
+            original = submit(original_at, rows)
+            played = measure(frame_start + rows[0], frame_start + rows[-1]).positions
+            return joint_errors_cm(original.result(), played)
+        return _by_window(n_frames, window)
 
 
 def _model_positions(channels):

@@ -9,6 +9,7 @@ then the caller plays the scene frame by frame instead.
     positions = model.positions(channels)            # (T, J, 3), as sampling.sample_exact
 """
 
+import ctypes
 import re
 
 import bpy
@@ -28,6 +29,7 @@ from ..core.posefk import (
 from .actions import SLOTTED, action_fcurves, object_action
 from .sampling import MAX_FRAMES, bone_hierarchy, require_armature
 
+CO_OFFSET = 12  # bytes from a BezTriple to its key, vec[1]: after the left handle, vec[0] (3 floats)
 BONE_PATH = re.compile(r'^pose\.bones\["((?:[^"\\]|\\.)*)"\](.*)$')
 
 
@@ -234,10 +236,36 @@ def read_keys(fc, frames=None, co=None):
 
 def read_co(fc):
     """(K, 2) the F-curve's keys as [frame, value], float32 as Blender keeps them (an hour's
-    keys are 3.5 MB a curve)."""
-    co = np.empty(2 * len(fc.keyframe_points), dtype=np.float32)
-    fc.keyframe_points.foreach_get("co", co)
-    return co.reshape(-1, 2)
+    keys are 3.5 MB a curve): copied from the keys' own memory where its layout checks out
+    (`_co_in_place`), else with foreach_get, which goes through RNA key by key (twice as slow
+    on mocap, where reading the keys is a third of sampling)."""
+    points = fc.keyframe_points
+    co = _co_in_place(points)
+    if co is None:
+        co = np.empty(2 * len(points), dtype=np.float32)
+        points.foreach_get("co", co)
+        co = co.reshape(-1, 2)
+    return co
+
+
+def _co_in_place(points):
+    """A copy of the keys' [frame, value] from Blender's array of BezTriples, or None where it is
+    not laid out as expected: the keys are one stride apart from the first to the last, and
+    the first, second, middle and last read there are what RNA gives."""
+    n = len(points)
+    if n < 2:
+        return None
+    checked = (0, 1, n // 2, n - 1)
+    keys = [points[i] for i in checked]
+    start = keys[0].as_pointer()
+    stride = keys[1].as_pointer() - start
+    if stride < CO_OFFSET + 8 or any(k.as_pointer() - start != i * stride for i, k in zip(checked, keys, strict=True)):
+        return None
+    memory = (ctypes.c_char * (stride * (n - 1) + CO_OFFSET + 8)).from_address(start)
+    co = np.ndarray((n, 2), np.float32, buffer=memory, offset=CO_OFFSET, strides=(stride, 4))
+    if any(co[i].tolist() != list(k.co) for i, k in zip(checked, keys, strict=True)):
+        return None
+    return co.copy()
 
 
 def evaluate(fc, frames):
