@@ -89,10 +89,10 @@ class SemanticDetector(Detector):
         weights = v["falloff"] ** np.arange(v["scales"])
         widths = [self.frames_of(v["epsilon"] * 2 ** k, motion.fps) for k in range(v["scales"])]
         terms = [(w, width, feature) for w, width in zip(weights, widths) for feature in features]
-        curve = 0.0
-        for lo in range(0, len(terms), cpu_count()):
+        curve, step = 0.0, cpu_count()
+        for lo in range(0, len(terms), step):
             for part in thread_map(lambda term: term[0] * extremality(term[2], term[1], strict=True),
-                                   terms[lo:lo + cpu_count()]):
+                                   terms[lo:lo + step]):
                 curve = curve + part
         curve /= weights.sum() * len(features)
         peaks, prom = find_peaks(curve, min_height=STILL)
