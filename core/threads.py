@@ -2,14 +2,20 @@
 
 numpy lets go of the GIL inside its loops, so the chunks of one array computation (forward
 kinematics of a long take, a few thousand frames a chunk) run on every core at once in threads:
-inside Blender too, where forking the process is no option.
+inside Blender too, where forking the process is no option. At most MAX_THREADS, as each holds
+its chunk's temporaries; the environment variable KEYPOSE_THREADS sets the number (1 for a
+batch job that already runs a clip per CPU).
 """
 
 import contextlib
 import os
 from concurrent.futures import ThreadPoolExecutor
 
+from .errors import ParameterError
 from .memory import give_back
+
+MAX_THREADS = 8  # beyond this the GIL gives little more speed, and each thread holds its temporaries
+THREADS_VARIABLE = "KEYPOSE_THREADS"
 
 
 def cpu_count():
@@ -20,11 +26,22 @@ def cpu_count():
         return os.cpu_count() or 1
 
 
+def thread_count():
+    """The threads array work runs in: KEYPOSE_THREADS if it is set, else one per CPU up to MAX_THREADS."""
+    given = os.environ.get(THREADS_VARIABLE, "").strip()
+    if not given:
+        return min(cpu_count(), MAX_THREADS)
+    if not given.isdigit() or int(given) < 1:
+        raise ParameterError(f"{THREADS_VARIABLE} must be a whole number of threads >= 1, not {given!r}")
+    return int(given)
+
+
 def thread_map(task, items):
-    """[task(item) for item in items], in a thread per CPU (here, with one item or one CPU). The
-    first exception a task raises is raised here, once the tasks started have finished."""
+    """[task(item) for item in items], in `thread_count()` threads (here, with one item or one
+    thread). The first exception a task raises is raised here, once the tasks started have
+    finished."""
     items = list(items)
-    workers = min(cpu_count(), len(items))
+    workers = min(thread_count(), len(items))
     if workers < 2:
         return [task(item) for item in items]
     try:

@@ -32,7 +32,7 @@ import numpy as np
 from ..features import extremality, running_extremes
 from ..peaks import find_peaks, separate
 from ..skeleton import body_size
-from ..threads import cpu_count, thread_map
+from ..threads import thread_count, thread_map
 from .base import Detector, Param, register
 from .energy import DISTANCE_PAIRS, pair_distances
 
@@ -89,7 +89,7 @@ class SemanticDetector(Detector):
         weights = v["falloff"] ** np.arange(v["scales"])
         widths = [self.frames_of(v["epsilon"] * 2 ** k, motion.fps) for k in range(v["scales"])]
         terms = [(w, width, feature) for w, width in zip(weights, widths) for feature in features]
-        curve, step = 0.0, cpu_count()
+        curve, step = 0.0, thread_count()
         for lo in range(0, len(terms), step):
             for part in thread_map(lambda term: term[0] * extremality(term[2], term[1], strict=True),
                                    terms[lo:lo + step]):

@@ -7,6 +7,7 @@ import pytest
 
 from core import threads
 from core.detectors import detect
+from core.errors import ParameterError
 from core.synth import keypose_motion
 
 
@@ -48,3 +49,20 @@ def test_the_semantic_detector_in_threads_is_one_threads(monkeypatch):
     threaded = detect(motion, "semantic")
     assert list(threaded.frames) == list(alone.frames) and len(alone.frames) > 0
     assert np.array_equal(threaded.curve, alone.curve)
+
+
+def test_the_threads_are_capped_and_can_be_set(monkeypatch):
+    monkeypatch.delenv(threads.THREADS_VARIABLE, raising=False)
+    monkeypatch.setattr(threads, "cpu_count", lambda: 64)
+    assert threads.thread_count() == threads.MAX_THREADS
+    monkeypatch.setenv(threads.THREADS_VARIABLE, "1")
+    assert threads.thread_map(lambda i: threading.get_ident(), range(4)) == [threading.get_ident()] * 4
+    monkeypatch.setenv(threads.THREADS_VARIABLE, "3")
+    assert threads.thread_count() == 3
+
+
+@pytest.mark.parametrize("bad", ["0", "-2", "two", "1.5"])
+def test_a_bad_thread_count_is_named(monkeypatch, bad):
+    monkeypatch.setenv(threads.THREADS_VARIABLE, bad)
+    with pytest.raises(ParameterError, match=f"KEYPOSE_THREADS.*{bad!r}"):
+        threads.thread_map(abs, range(3))
