@@ -44,19 +44,24 @@ def thread_map(task, items):
     workers = min(thread_count(), len(items))
     if workers < 2:
         return [task(item) for item in items]
-    try:
-        with ThreadPoolExecutor(workers, thread_name_prefix="keypose") as pool:
-            return list(pool.map(task, items))
-    finally:
-        give_back()  # what the threads' arenas keep of their temporaries
+    with _pool(workers) as pool:
+        return list(pool.map(task, items))
 
 
 @contextlib.contextmanager
 def background():
     """`submit(task, *args)` -> a future: a thread to run array work in while this one does what
     only it may (Blender's data is the main thread's)."""
+    with _pool(1) as pool:
+        yield pool.submit
+
+
+@contextlib.contextmanager
+def _pool(workers):
+    """A pool of `workers` threads; once they are done, what their malloc arenas kept of the
+    temporaries goes back to the system."""
     try:
-        with ThreadPoolExecutor(1, thread_name_prefix="keypose") as pool:
-            yield pool.submit
+        with ThreadPoolExecutor(workers, thread_name_prefix="keypose") as pool:
+            yield pool
     finally:
         give_back()
