@@ -58,11 +58,14 @@ def _parser():
     ap = argparse.ArgumentParser(prog="python -m core", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
 
-    d = sub.add_parser("detect", help="key poses of one motion")
+    d = sub.add_parser("detect", help="key poses of one motion",
+                       description="Key poses of one motion. Frames are 0-based indices into the file's "
+                                   "frames (the first frame of the motion is 0), here, in --json and in "
+                                   "`report`; Blender numbers the same frame from the action's first frame.")
     _add_input(d)
     d.add_argument("--method", default=DEFAULT_METHOD, choices=sorted(DETECTORS))
     _add_params(d)
-    d.add_argument("--json", action="store_true", help="print one JSON object")
+    d.add_argument("--json", action="store_true", help="print one JSON object (frames 0-based)")
 
     p = sub.add_parser("positions", help="world joint positions to an .npz")
     _add_input(p)

@@ -1,7 +1,9 @@
 """A self-contained HTML report: inline SVG only, no scripts or external assets.
 
 Per motion: the method's curve with τ and the key poses marked, a contact sheet of the key
-poses as stick figures seen from the front and the side, and the numbers. Tables (the seed's
+poses as stick figures seen from the front and the side, and the numbers. Frames are labelled
+`keyposes.frame_start + index`: the scene frames the markers carry where the motion came from
+Blender, 0-based indices for a file read by the core. Tables (the seed's
 table, consistency) go in as plain HTML tables.
 """
 
@@ -41,7 +43,7 @@ def curve_group(keyposes, fps):
                          f'y="{ty + 4:.1f}" font-size="10">τ</text>')
     for f in keyposes.frames:
         parts.append(f'<line x1="{x(f):.1f}" x2="{x(f):.1f}" y1="{top}" y2="{bottom}" stroke="#cc0000" '
-                     f'stroke-width="1"><title>frame {int(f)}</title></line>')
+                     f'stroke-width="1"><title>frame {keyposes.frame_start + int(f)}</title></line>')
     seconds = n / fps
     tick = max(0.5, round(seconds / 10, 1))
     for s in np.arange(0, seconds + 1e-9, tick):
@@ -60,8 +62,9 @@ def _facing(pose, names, mapping):
     return np.eye(3)
 
 
-def contact_sheet_group(motion, frames, mapping=None):
-    """SVG elements of each key pose as two stick figures, front (X-Z) and side (Y-Z), and their height."""
+def contact_sheet_group(motion, frames, mapping=None, first=0):
+    """SVG elements of each key pose as two stick figures, front (X-Z) and side (Y-Z), and their height.
+    `frames` index the motion; the labels say `first` + index."""
     frames = list(frames)[:MAX_FIGURES]
     if not frames:
         return '<text x="30" y="20" font-size="12">No key poses.</text>', 30
@@ -89,13 +92,13 @@ def contact_sheet_group(motion, frames, mapping=None):
                 parts.append(f'<line x1="{x1:.1f}" y1="{y1:.1f}" x2="{x2:.1f}" y2="{y2:.1f}" '
                              f'stroke="#{"333" if view == 0 else "777"}" stroke-width="2" stroke-linecap="round"/>')
         parts.append(f'<text x="{ox + FIGURE:.0f}" y="{oy + FIGURE + 12}" font-size="11" text-anchor="middle">'
-                     f'frame {int(frame)} · {frame / motion.fps:.2f}s</text>')
+                     f'frame {first + int(frame)} · {frame / motion.fps:.2f}s</text>')
     return "".join(parts), height
 
 
 def motion_svg(motion, keyposes):
     """One SVG per motion: the curve above, the contact sheet below."""
-    sheet, sheet_h = contact_sheet_group(motion, keyposes.frames, keyposes.body_points)
+    sheet, sheet_h = contact_sheet_group(motion, keyposes.frames, keyposes.body_points, keyposes.frame_start)
     height = CURVE_H + sheet_h + 10
     return (f'<svg xmlns="http://www.w3.org/2000/svg" width="{CURVE_W}" height="{height}" '
             f'viewBox="0 0 {CURVE_W} {height}"><rect width="{CURVE_W}" height="{height}" fill="#fff"/>'

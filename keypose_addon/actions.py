@@ -18,6 +18,31 @@ def object_action(obj):
     return anim.action, (anim.action_slot if SLOTTED else None)
 
 
+def missing_action(obj, purpose):
+    """The message for an `obj` that plays no action: where its action went if it is in an NLA
+    strip (pushed down), and how to make it active again."""
+    anim = obj.animation_data
+    strips = [(track, strip) for track in (anim.nla_tracks if anim else ()) for strip in track.strips
+              if strip.action is not None]
+    if not strips:
+        return f"{obj.name}: the armature has no action {purpose}"
+    track, strip = strips[0]
+    return (f"{obj.name}: the armature has no active action; its action {strip.action.name!r} is in the NLA "
+            f"strip {strip.name!r} (track {track.name!r}): make it active by selecting the strip in the NLA "
+            "Editor and pressing Tab (tweak mode), or pick it in the Action Editor")
+
+
+def frame_range(action, slot=None):
+    """(first, last) frame of `action` as played through `slot`: its manual range if set, else,
+    where several slots share the action (one take per armature), the span of that slot's own
+    keys, not Blender's `Action.frame_range`, which spans every slot's."""
+    if SLOTTED and not action.use_frame_range and slot is not None and len(action.slots) > 1:
+        keyed = [fc.keyframe_points for fc in action_fcurves(action, slot) if len(fc.keyframe_points)]
+        if keyed:
+            return min(k[0].co[0] for k in keyed), max(k[-1].co[0] for k in keyed)
+    return tuple(action.frame_range)
+
+
 def action_fcurves(action, slot=None):
     """The F-curves of `action` that animate `slot` (its first slot if None)."""
     if not SLOTTED:

@@ -11,18 +11,19 @@ anything in the .blend has changed.
 """
 
 import json
+import numbers
 
 import bpy
 import numpy as np
 
-from ..core.detectors import DEFAULT_METHOD, KeyPoses
+from ..core.detectors import DEFAULT_METHOD, KeyPoses, get_detector
 from ..core.detectors import detect as core_detect
-from ..core.errors import KeyposeError, MotionError
+from ..core.errors import KeyposeError, MotionError, ParameterError
 from ..core.memory import small_pages
 from ..core.reduce import find_contacts
 from ..core.skeleton import BODY_POINTS
 from . import compression, fastsample, guards, sampling, writing
-from .actions import action_fcurves, assign_action, copy_without_keys, object_action
+from .actions import action_fcurves, assign_action, copy_without_keys, missing_action, object_action
 
 REDUCED_SUFFIX = ".keyposes"
 
@@ -69,6 +70,7 @@ def detect(obj, method=DEFAULT_METHOD, frame_start=None, frame_end=None, body_ma
     """
     sampling.require_armature(obj)
     guards.require_local(obj)  # the key poses are remembered on it
+    get_detector(method, **params)  # a bad method or parameter fails before the motion is sampled
     start, end = frame_range(obj, frame_start, frame_end)
     notes = []
     motion = sample(obj, start, end, exact, progress, warnings=notes)
@@ -155,7 +157,7 @@ def reduce(obj, keyposes=None, in_place=False, max_error_cm=None, n_frames=None,
     n_frames = _frame_target(max_error_cm, n_frames, ratio, keyposes)
     action, slot = object_action(obj)
     if action is None:
-        raise MotionError(f"{obj.name}: the armature has no action to reduce")
+        raise MotionError(missing_action(obj, "to reduce"))
     guards.require_local(action)
     first = first_frame(keyposes)
     last = first + keyposes.n_frames - 1
@@ -206,8 +208,11 @@ def reduce(obj, keyposes=None, in_place=False, max_error_cm=None, n_frames=None,
 
 def _frame_target(max_error_cm, n_frames, ratio, keyposes):
     """The number of frames asked for (None: key poses, or refinement to `max_error_cm`)."""
-    given = [name for name, v in (("max_error_cm", max_error_cm), ("n_frames", n_frames), ("ratio", ratio))
-             if v is not None]
+    values = {"max_error_cm": max_error_cm, "n_frames": n_frames, "ratio": ratio}
+    given = [name for name, v in values.items() if v is not None]
+    for name in given:
+        if isinstance(values[name], bool) or not isinstance(values[name], numbers.Real):
+            raise ParameterError(f"{name} must be a number, not {values[name]!r} ({type(values[name]).__name__})")
     if len(given) > 1:
         raise KeyposeError(f"give one of max_error_cm, n_frames and ratio, not {' and '.join(given)}")
     if max_error_cm is not None and not max_error_cm > 0:

@@ -27,7 +27,7 @@ from ..core.posefk import (
     on_every_key,
 )
 from .actions import SLOTTED, action_fcurves, object_action
-from .sampling import MAX_FRAMES, bone_hierarchy, require_armature
+from .sampling import MAX_FRAMES, bone_hierarchy, in_metres, require_armature
 
 CO_OFFSET = 12  # bytes from a BezTriple to its key, vec[1]: after the left handle, vec[0] (3 floats)
 BONE_PATH = re.compile(r'^pose\.bones\["((?:[^"\\]|\\.)*)"\](.*)$')
@@ -54,9 +54,10 @@ def sample_fast(obj, frame_start, frame_end):
     """The Motion `sampling.sample_exact` gives, computed from the action; raises NotExact."""
     model, channels = armature_model(obj, frame_start, frame_end)
     positions = model.positions(channels, n_frames=frame_end - frame_start + 1)
+    scene = bpy.context.scene
+    in_metres(positions, scene)
     action, _ = object_action(obj)
     source = f"{obj.name}/{action.name}" if action else obj.name
-    scene = bpy.context.scene
     return Motion(positions, model.names, model.parents, scene.render.fps / scene.render.fps_base, source)
 
 

@@ -20,14 +20,15 @@ import argparse
 import json
 import os
 import sys
+import tempfile
 import time
 import traceback
 
 import bpy
 from bpy_extras.wm_utils.progress_report import ProgressReport
 
-from ..core.detectors import DETECTORS
-from ..core.errors import KeyposeError
+from ..core.detectors import DETECTORS, get_detector
+from ..core.errors import KeyposeError, MotionFileError
 from ..core.io import read_rig
 from ..core.skeleton import BODY_POINTS
 from ..core.synth import keypose_rig
@@ -102,8 +103,11 @@ def _bvh_scale(path, units):
     """Metres per unit of a BVH file: --units, else the core's guess (the importer needs a scale).
 
     The file is read by the core either way, so a broken one fails with the line at fault before
-    Blender's importer sees it."""
+    Blender's importer sees it; the core reads a file of no frames, where the importer fails
+    with an IndexError."""
     rig = read_rig(path, units=units)
+    if rig.n_frames == 0:
+        raise MotionFileError(path, "Frames: 0: the file holds no motion to import")
     for note in rig.warnings:
         print(f"keypose: {note}", file=sys.stderr)
     return rig.units
@@ -142,8 +146,46 @@ def save_paths(output, inputs):
     clash = next((p for p in paths if paths.count(p) > 1), None)
     if clash:
         raise KeyposeError(f"two inputs would both be saved as {clash}: rename one")
-    os.makedirs(output, exist_ok=True)
     return paths
+
+
+def check_writable(flag, path, folder=False):
+    """A KeyposeError, before any work, if the file `path` (the folder, with `folder`) cannot be
+    written: a file's folder must exist, a folder's nearest existing parent must be a folder, and
+    it must take a new file (tried with a temporary file, removed at once: permissions alone do
+    not tell, e.g. for root or on a read-only disk). Nothing is made here."""
+    path = os.path.abspath(path)
+    kind = "folder" if folder else "file"
+    if os.path.exists(path) and os.path.isdir(path) != folder:
+        raise KeyposeError(f"{flag} {path}: this is a {'file' if folder else 'folder'}, not a {kind}")
+    there = path if folder else os.path.dirname(path)
+    while folder and not os.path.exists(there):
+        there = os.path.dirname(there)
+    if not os.path.isdir(there):
+        what = "is a file" if os.path.exists(there) else "does not exist"
+        raise KeyposeError(f"{flag} {path}: the {kind} cannot be made, {there} {what}")
+    try:
+        tempfile.TemporaryFile(dir=there).close()
+    except OSError as error:
+        raise KeyposeError(f"{flag} {path}: cannot be written in {there} ({error.strerror})") from None
+    if not folder and os.path.exists(path) and not os.access(path, os.W_OK):
+        raise KeyposeError(f"{flag} {path}: the file is read-only")
+
+
+def check_outputs(args, outputs):
+    """Every file the job will write can be written (see `check_writable`); then the output folder
+    of several inputs is made."""
+    several = len(outputs) > 1 and outputs[0] is not None
+    if args.output:
+        check_writable("--output", args.output, folder=several)
+    for flag, path in (("--report", args.report), ("--report-html", args.report_html)):
+        if path:
+            check_writable(flag, path)
+    if several:
+        try:
+            os.makedirs(args.output, exist_ok=True)
+        except OSError as error:
+            raise KeyposeError(f"--output {args.output}: cannot be made ({error.strerror})") from None
 
 
 def import_input(args, path):
@@ -184,11 +226,18 @@ def armatures(args, imported):
     return found
 
 
+def method_params(args):
+    """The detector parameters given (--epsilon ...), checked against --method: one it does not
+    take, or a value out of its range, is an error before any work (the API's own check)."""
+    params = {name: getattr(args, name) for name in _param_help() if getattr(args, name) is not None}
+    get_detector(args.method, **params)
+    return params
+
+
 def process(obj, args, progress, sections):
     """Detect (and mark, and reduce) on one armature; its report entry (and HTML section, if asked)."""
     start = time.perf_counter()
-    params = {p.name: getattr(args, p.name) for p in DETECTORS[args.method].params
-              if getattr(args, p.name) is not None}
+    params = method_params(args)
     keyposes = api.detect(obj, args.method, args.frame_start, args.frame_end, body_map=_body_map(args.map),
                           progress=progress, **params)
     if args.markers or args.demo:
@@ -251,8 +300,10 @@ def fresh_file(path):
 def run(args):
     """Every input in turn, each in a fresh file; the report entries of them all (see the docstring)."""
     _body_map(args.map)  # a mistake in the arguments stops the job at once, not once per file
+    method_params(args)
     inputs = input_files(args.input)
     outputs = save_paths(args.output, inputs)
+    check_outputs(args, outputs)
     start = os.path.abspath(args.blend) if args.blend else bpy.data.filepath
     entries, sections = [], []
     for k, (path, save_as) in enumerate(zip(inputs or [None], outputs)):

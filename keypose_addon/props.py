@@ -64,26 +64,31 @@ def reduce_properties():
     }
 
 
-def _param_property(params, name):
-    """A Blender property for detector parameters that share a name: first default, union of ranges."""
+def _param_property(params, name, clamp=True):
+    """A Blender property for detector parameters that share a name: first default, union of ranges.
+
+    Without `clamp` the range only bounds the slider: Blender would clamp a value a script gives
+    to a hard limit silently, and the core's error would then name a value nobody gave."""
     first = params[0]
     text = "; ".join(sorted({f"{p.description} ({p.unit})" if p.unit else p.description for p in params}))
     kind, cast = (IntProperty, int) if first.integer else (FloatProperty, float)
-    return kind(name=name.replace("_", " ").title(), description=text, default=cast(first.default),
-                min=cast(min(p.minimum for p in params)), max=cast(max(p.maximum for p in params)))
+    lo, hi = cast(min(p.minimum for p in params)), cast(max(p.maximum for p in params))
+    limits = {"min": lo, "max": hi} if clamp else {"soft_min": lo, "soft_max": hi}
+    return kind(name=name.replace("_", " ").title(), description=text, default=cast(first.default), **limits)
 
 
 def param_properties():
     """The operator's parameters: one property per distinct name across the detectors.
 
     Methods that share a name share the property. The operator passes a parameter only when
-    it is set, so a method gets its own default otherwise, and the core checks its own range.
+    it is set, so a method gets its own default otherwise, and the core checks its own range
+    (the property does not clamp: the error names the value given).
     """
     by_name = {}
     for cls in DETECTORS.values():
         for p in cls.params:
             by_name.setdefault(p.name, []).append(p)
-    return {name: _param_property(params, name) for name, params in by_name.items()}
+    return {name: _param_property(params, name, clamp=False) for name, params in by_name.items()}
 
 
 def method_param(method, name):

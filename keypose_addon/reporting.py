@@ -15,6 +15,7 @@ def armature_section(obj, method, body_map=None, exact=None, **params):
     motion = api.sample(obj, exact=exact, warnings=notes)
     keyposes = detect(motion, method, body_map=body_map, **params)
     keyposes.warnings[:0] = notes
+    keyposes.frame_start = api.frame_range(obj)[0]  # labelled in scene frames, as the markers are
     found = obj.keypose
     reduced = {"action": found.reduced_action, "keys_before": found.keys_before, "keys_after": found.keys_after,
                "mean_error_cm": found.mean_error_cm, "max_error_cm": found.max_error_cm}

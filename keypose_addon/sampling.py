@@ -2,7 +2,9 @@
 
 The exact way: `scene.frame_set` per frame, so constraints, drivers and the NLA act as they do
 on screen, then read every pose bone's head (armature space) and apply the object's world
-matrix. Positions are metres and Z up because Blender's are (a unit scale is the user's own).
+matrix. Positions are real metres, Z up: Blender units times the scene's unit scale
+(`metres_per_unit`), so a scene set up in centimetres (unit scale 0.01) measures what a metre
+scene does.
 """
 
 import bpy
@@ -10,9 +12,24 @@ import numpy as np
 
 from ..core.errors import MotionError
 from ..core.motion import Motion
-from .actions import object_action
+from .actions import frame_range, missing_action, object_action
 
 MAX_FRAMES = 1_000_000  # over 2 hours at 120 fps: a longer range is a mistake, not a take
+
+
+def metres_per_unit(scene):
+    """Real metres in one Blender unit: the scene's unit scale (Blender's unit system 'NONE'
+    shows raw units, and a unit is then a metre, as Blender's FBX exporter takes it)."""
+    units = scene.unit_settings
+    return 1.0 if units.system == 'NONE' else float(units.scale_length)
+
+
+def in_metres(positions, scene):
+    """`positions` in Blender units, scaled in place to real metres (see `metres_per_unit`)."""
+    scale = metres_per_unit(scene)
+    if scale != 1.0:
+        positions *= scale
+    return positions
 
 
 def require_armature(obj):
@@ -36,11 +53,11 @@ def bone_hierarchy(obj):
 
 
 def action_frame_range(obj):
-    """The first and last frame of the action that animates `obj` (its manual range if set)."""
-    action, _ = object_action(obj)
+    """The first and last frame of the action that animates `obj` (`actions.frame_range`)."""
+    action, slot = object_action(obj)
     if action is None:
-        raise MotionError(f"{obj.name}: the armature has no action to find key poses in")
-    start, end = action.frame_range
+        raise MotionError(missing_action(obj, "to find key poses in"))
+    start, end = frame_range(action, slot)
     return int(round(start)), int(round(end))
 
 
@@ -84,6 +101,7 @@ def sample_exact(obj, frame_start, frame_end, progress=None):
         scene.frame_set(restore[0], subframe=restore[1])
         if progress:
             progress.leave_substeps()
+    in_metres(positions, scene)
     action, _ = object_action(obj)
     source = f"{obj.name}/{action.name}" if action else obj.name
     return Motion(positions, names, parents, scene.render.fps / scene.render.fps_base, source)

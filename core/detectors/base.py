@@ -86,6 +86,7 @@ class Detector:
 
     def detect(self, motion, body_map=None):
         """Key poses of `motion`; `body_map` maps body points to joint names (auto if None)."""
+        from ..errors import MappingError
         from ..skeleton import map_body_points
 
         if motion.n_frames < self.min_frames:
@@ -95,8 +96,13 @@ class Detector:
             )
         mapping = {}
         if self.body_points:
-            mapping = map_body_points(motion.names, motion.parents, overrides=body_map,
-                                      required=self.body_points)
+            try:
+                mapping = map_body_points(motion.names, motion.parents, overrides=body_map,
+                                          required=self.body_points)
+            except MappingError as error:
+                free = [name for name, cls in DETECTORS.items() if not cls.body_points]
+                raise MappingError(error.missing, f"{error}; or use a method that needs no body points: "
+                                   + ", ".join(free)) from None
             # size points (pelvis, head, legs) are read where present: check those too
             motion.require_finite([motion.index(j) for j in mapping.values()])
         else:
