@@ -62,7 +62,7 @@ def bone_directions(motion, mapping, bones, frames=slice(None)):
     if flat.any():
         frame, b = (int(i[0]) for i in np.nonzero(flat))
         a, c = bones[b]
-        frame += frames.indices(motion.n_frames)[0]
+        frame += frames.indices(motion.n_frames)[0] + motion.frame_start
         raise MotionError(f"{motion.label}: bone {a}→{c} ({mapping[a]}→{mapping[c]}) has zero length "
                           f"at frame {frame}; map {c} to another bone")
     return vectors / length

@@ -19,10 +19,14 @@ class Motion:
     parents: tuple  # J parent indices, -1 for a root
     fps: float
     source: str = ""  # where it came from, for messages
+    rest: np.ndarray | None = None  # (J, 3) the rest pose in the same space, where known (`upright`)
+    frame_start: int = 0  # the frame number of index 0 (a scene frame from Blender), for messages
 
     def __post_init__(self):
         pos = np.asarray(self.positions, dtype=np.float64)
         object.__setattr__(self, "positions", pos)
+        if self.rest is not None:
+            object.__setattr__(self, "rest", np.asarray(self.rest, dtype=np.float64).reshape(-1, 3))
         object.__setattr__(self, "names", tuple(self.names))
         object.__setattr__(self, "parents", tuple(int(p) for p in self.parents))
         if pos.ndim != 3 or pos.shape[2] != 3:
@@ -63,7 +67,8 @@ class Motion:
 
     def frames(self, start, stop):
         """The frames [start, stop) as a new Motion."""
-        return Motion(self.positions[start:stop], self.names, self.parents, self.fps, self.source)
+        return Motion(self.positions[start:stop], self.names, self.parents, self.fps, self.source, self.rest,
+                      self.frame_start + (start or 0))
 
     def require_finite(self, joints=None):
         """Raise a MotionError naming the first joint and frame that is NaN or infinite."""
@@ -74,7 +79,7 @@ class Motion:
             if bad.any():
                 frame = int(np.argmax(bad))
                 raise MotionError(
-                    f"{self.label}: joint {self.names[j]!r} is not finite at frame {frame}"
+                    f"{self.label}: joint {self.names[j]!r} is not finite at frame {self.frame_start + frame}"
                 )
 
     def body_height(self):
@@ -145,7 +150,7 @@ class Rig:
     def motion(self):
         return Motion(
             forward_kinematics(self.parents, self.rest_heads, self.root_positions, self.local_rotations),
-            self.names, self.parents, self.fps, self.source,
+            self.names, self.parents, self.fps, self.source, self.rest_heads,
         )
 
 
@@ -162,3 +167,42 @@ def forward_kinematics(parents, rest_heads, root_positions, local_rotations):
             world[:, k] = world[:, p] @ local_rotations[:, k]
             pos[:, k] = pos[:, p] + world[:, p] @ (rest_heads[k] - rest_heads[p])
     return pos
+
+
+UPRIGHT_DEGREES = 45.0  # a rest pose leaning further from world Z is lying, not leaning
+
+
+def upright(motion, pelvis, head):
+    """(motion, note): `motion` turned so that its character stands along +Z, where its rest pose
+    says that world Z is not its up, with a note saying so; else `motion` itself and None.
+
+    Heights are measured along Z. A rig lying in the world (its object turned 90° about X, or
+    imported in another axis convention) would have its heights measured across the body. The
+    character's up is its rest pose's head over its pelvis (joint names `pelvis`, `head`): a
+    take may lie down, its rest pose stands. Without a rest pose the world's Z is taken."""
+    if motion.rest is None:
+        return motion, None
+    up = motion.rest[motion.index(head)] - motion.rest[motion.index(pelvis)]
+    length = np.linalg.norm(up)
+    if not length > 0:
+        return motion, None
+    up /= length
+    angle = float(np.degrees(np.arccos(np.clip(up[2], -1.0, 1.0))))
+    if angle <= UPRIGHT_DEGREES:
+        return motion, None
+    turn = _rotation_onto_z(up)
+    note = (f"{motion.label}: the character's up (head over pelvis at rest) is {angle:.0f}° from world Z; "
+            "heights were measured along the character's up")
+    return Motion(motion.positions @ turn.T, motion.names, motion.parents, motion.fps, motion.source,
+                  motion.rest @ turn.T, motion.frame_start), note
+
+
+def _rotation_onto_z(up):
+    """The 3×3 rotation of least angle that turns the unit vector `up` onto +Z (about X if it is -Z)."""
+    axis = np.cross(up, (0.0, 0.0, 1.0))
+    sin, cos = np.linalg.norm(axis), up[2]
+    if sin < 1e-12:
+        return np.eye(3) if cos > 0 else np.diag([1.0, -1.0, -1.0])
+    k = axis / sin
+    cross = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + sin * cross + (1.0 - cos) * cross @ cross

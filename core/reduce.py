@@ -46,6 +46,7 @@ import numpy as np
 
 from .errors import MappingError, ParameterError
 from .metrics import joint_errors_cm
+from .motion import upright
 from .skeleton import body_size, map_body_points
 
 DEFAULT_TOLERANCE_CM = 0.25  # joint motion a channel may skip a kept frame for, without a bound
@@ -901,6 +902,8 @@ def find_contacts(motion, body_map=None, height=0.03, speed=0.15, min_duration_s
     if not any(p.startswith("foot") for p in found):
         raise MappingError(["foot_l", "foot_r"], "contacts need the feet: cannot find foot_l or foot_r "
                            "(set them by hand, body-point override)")
+    if "pelvis" in mapping and "head" in mapping:  # heights along the character's up (motion.upright)
+        motion = upright(motion, mapping["pelvis"], mapping["head"])[0]
     size = body_size(motion, mapping)
     fps = motion.fps
     reach = max(1, int(round(fps / 120)))

@@ -27,7 +27,7 @@ from ..core.posefk import (
     on_every_key,
 )
 from .actions import SLOTTED, action_fcurves, object_action
-from .sampling import MAX_FRAMES, bone_hierarchy, in_metres, require_armature
+from .sampling import MAX_FRAMES, bone_hierarchy, in_metres, require_armature, rest_heads
 
 CO_OFFSET = 12  # bytes from a BezTriple to its key, vec[1]: after the left handle, vec[0] (3 floats)
 BONE_PATH = re.compile(r'^pose\.bones\["((?:[^"\\]|\\.)*)"\](.*)$')
@@ -58,7 +58,8 @@ def sample_fast(obj, frame_start, frame_end):
     in_metres(positions, scene)
     action, _ = object_action(obj)
     source = f"{obj.name}/{action.name}" if action else obj.name
-    return Motion(positions, model.names, model.parents, scene.render.fps / scene.render.fps_base, source)
+    return Motion(positions, model.names, model.parents, scene.render.fps / scene.render.fps_base, source,
+                  rest_heads(obj, model.names, scene), frame_start)
 
 
 def armature_model(obj, frame_start, frame_end, evaluate=True):

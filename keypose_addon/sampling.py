@@ -32,6 +32,14 @@ def in_metres(positions, scene):
     return positions
 
 
+def rest_heads(obj, names, scene):
+    """(J, 3) the bone heads of `names` in the rest pose, where the object stands now, in real
+    metres: the character's own up (`core.motion.upright`)."""
+    heads = np.array([obj.data.bones[n].head_local for n in names], dtype=np.float64).reshape(-1, 3)
+    world = np.array(obj.matrix_world)
+    return in_metres(heads @ world[:3, :3].T + world[:3, 3], scene)
+
+
 def require_armature(obj):
     if obj is None or obj.type != 'ARMATURE':
         name = "nothing" if obj is None else f"{obj.name!r} ({obj.type.lower()})"
@@ -104,4 +112,5 @@ def sample_exact(obj, frame_start, frame_end, progress=None):
     in_metres(positions, scene)
     action, _ = object_action(obj)
     source = f"{obj.name}/{action.name}" if action else obj.name
-    return Motion(positions, names, parents, scene.render.fps / scene.render.fps_base, source)
+    return Motion(positions, names, parents, scene.render.fps / scene.render.fps_base, source,
+                  rest_heads(obj, names, scene), frame_start)

@@ -87,6 +87,7 @@ class Detector:
     def detect(self, motion, body_map=None):
         """Key poses of `motion`; `body_map` maps body points to joint names (auto if None)."""
         from ..errors import MappingError
+        from ..motion import upright
         from ..skeleton import map_body_points
 
         if motion.n_frames < self.min_frames:
@@ -107,8 +108,12 @@ class Detector:
             motion.require_finite([motion.index(j) for j in mapping.values()])
         else:
             motion.require_finite()
+        note = None
+        if "pelvis" in mapping and "head" in mapping:
+            motion, note = upright(motion, mapping["pelvis"], mapping["head"])
         result = self._detect(motion, mapping)
         result.body_points = {p: mapping[p] for p in self.body_points}
+        result.warnings += [note] if note else []
         return result
 
     def _detect(self, motion, mapping):
@@ -116,7 +121,7 @@ class Detector:
 
     def result(self, motion, frames, scores, curve=None, threshold=None, warnings=()):
         return KeyPoses(frames, scores, curve, threshold, self.name, dict(self.values),
-                        motion.n_frames, motion.fps, warnings=list(warnings))
+                        motion.n_frames, motion.fps, warnings=list(warnings), frame_start=motion.frame_start)
 
     def frames_of(self, seconds, fps):
         """A duration in seconds as a whole number of frames, at least 1."""
