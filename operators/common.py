@@ -2,6 +2,7 @@
 
 from ..core.errors import KeyposeError
 from ..keypose_addon import guards
+from ..keypose_addon.actions import missing_action
 
 
 def target_armatures(context):
@@ -25,7 +26,7 @@ def poll_armature(cls, context, needs_action=True):
     if needs_action:
         armatures = [o for o in armatures if has_action(o)]
         if not armatures:
-            cls.poll_message_set("The armature has no action")
+            cls.poll_message_set(missing_action(armatures[0], "to work on"))
             return False
     if all(guards.refusal(o) for o in armatures):
         cls.poll_message_set(guards.refusal(armatures[0]))
