@@ -24,10 +24,11 @@ def poll_armature(cls, context, needs_action=True):
         cls.poll_message_set("Select an armature")
         return False
     if needs_action:
-        armatures = [o for o in armatures if has_action(o)]
-        if not armatures:
+        playing = [o for o in armatures if has_action(o)]
+        if not playing:
             cls.poll_message_set(missing_action(armatures[0], "to work on"))
             return False
+        armatures = playing
     if all(guards.refusal(o) for o in armatures):
         cls.poll_message_set(guards.refusal(armatures[0]))
         return False
