@@ -11,6 +11,8 @@ import html
 
 import numpy as np
 
+from .motion import upright
+
 CURVE_W, CURVE_H = 900, 160
 FIGURE = 90  # px per stick figure view
 MAX_FIGURES = 40
@@ -97,7 +99,11 @@ def contact_sheet_group(motion, frames, mapping=None, first=0):
 
 
 def motion_svg(motion, keyposes):
-    """One SVG per motion: the curve above, the contact sheet below."""
+    """One SVG per motion: the curve above, the contact sheet below (a lying rig stood up, as the
+    detectors see it: `motion.upright`)."""
+    points = keyposes.body_points
+    if "pelvis" in points and "head" in points:
+        motion = upright(motion, points["pelvis"], points["head"])[0]
     sheet, sheet_h = contact_sheet_group(motion, keyposes.frames, keyposes.body_points, keyposes.frame_start)
     height = CURVE_H + sheet_h + 10
     return (f'<svg xmlns="http://www.w3.org/2000/svg" width="{CURVE_W}" height="{height}" '

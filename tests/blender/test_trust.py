@@ -12,6 +12,7 @@ import re
 
 import numpy as np
 import pytest
+
 from tests.blender.test_robustness import assert_same, run_batch, snapshot
 
 TINY_BVH = """HIERARCHY

@@ -91,3 +91,8 @@ def test_the_cli_help_says_its_frames_are_0_based():
     run = subprocess.run([sys.executable, "-m", "core", "detect", "--help"], capture_output=True, text=True,
                          cwd=REPO, timeout=60)
     assert run.returncode == 0 and "0-based" in " ".join(run.stdout.split())
+
+
+def test_the_html_figure_stands_a_lying_rig_up():
+    keyposes = detect(performer(), "semantic")
+    assert report.motion_svg(performer(ABOUT_X), keyposes) == report.motion_svg(performer(), keyposes)
