@@ -10,6 +10,7 @@ frame of index 0 (set by `detect`). Errors are `core.errors.KeyposeError`s, rais
 anything in the .blend has changed.
 """
 
+import dataclasses
 import json
 import numbers
 
@@ -169,8 +170,9 @@ def reduce(obj, keyposes=None, in_place=False, max_error_cm=None, n_frames=None,
         def measure(frame_start, frame_end):
             return sample(obj, frame_start, frame_end, exact, progress, warnings)
 
-        def contacts_of(motion):
-            return find_contacts(motion, _body_map(obj))
+        def contacts_of(motion):  # the rest pose says where the character's up is (core.motion.upright)
+            rest = sampling.rest_heads(obj, motion.names, bpy.context.scene)
+            return find_contacts(dataclasses.replace(motion, rest=rest), _body_map(obj))
 
         def written(fcurves):
             return fcurves if in_place else _copy_action(obj, action, slot, fcurves, first, last)

@@ -47,16 +47,17 @@ def target_property():
 
 
 def reduce_properties():
-    """How keypose.reduce chooses its frames: the same properties on the operator and the panel."""
+    """How keypose.reduce chooses its frames: the same properties on the operator and the panel.
+    Their limits bound the sliders only (soft): the API refuses a value out of range by name."""
     return {
         "reduce_mode": EnumProperty(name="Keep", description="Which frames the reduction keeps",
                                     items=REDUCE_MODE_ITEMS, default='KEY_POSES'),
-        "max_error_cm": FloatProperty(name="Max Error (cm)", default=1.0, min=0.001, soft_max=10.0,
+        "max_error_cm": FloatProperty(name="Max Error (cm)", default=1.0, soft_min=0.001, soft_max=10.0,
                                       description="No joint may be further than this from the original, "
                                                   "as Blender plays the result"),
-        "reduce_frames": IntProperty(name="Frames", default=100, min=2,
+        "reduce_frames": IntProperty(name="Frames", default=100, soft_min=2,
                                      description="How many frames to keep (with the key poses)"),
-        "reduce_ratio": FloatProperty(name="Ratio", default=0.1, min=0.001, max=1.0, subtype='FACTOR',
+        "reduce_ratio": FloatProperty(name="Ratio", default=0.1, soft_min=0.001, soft_max=1.0, subtype='FACTOR',
                                       description="Which share of the frames to keep"),
         "keep_contacts": BoolProperty(name="Keep Foot Contacts", default=False,
                                       description="Keep the start and end of every foot contact, so reduced "

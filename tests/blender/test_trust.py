@@ -80,9 +80,20 @@ def test_a_centimetre_scene_gives_the_key_poses_and_positions_of_the_metre_scene
 # --------------------------------------------------------------------------- a lying rig
 
 
-def test_a_rig_lying_in_the_world_gets_its_upright_key_poses_and_a_note(bpy, kp, synthetic):
+def contacts(kp, obj, keyposes):
+    """The foot contacts a reduction keeps, the reduction then undone (the original played again)."""
+    action, slot = kp.actions.object_action(obj)
+    found = kp.api.reduce(obj, keyposes, keep_contacts=True)["contacts"]
+    reduced = kp.actions.object_action(obj)[0]
+    kp.actions.assign_action(obj, action, slot)
+    reduced.user_clear()
+    return found
+
+
+def test_a_rig_lying_in_the_world_gets_its_upright_key_poses_contacts_and_a_note(bpy, kp, synthetic):
     obj = synthetic[0]
     standing = kp.api.detect(obj, frame_end=480)
+    standing_contacts = contacts(kp, obj, standing)
     obj.rotation_euler = (math.pi / 2, 0.0, 0.0)  # on its back, as an import in the wrong axes lies
     bpy.context.view_layer.update()
     for exact in (None, True):
@@ -90,6 +101,7 @@ def test_a_rig_lying_in_the_world_gets_its_upright_key_poses_and_a_note(bpy, kp,
         np.testing.assert_array_equal(lying.frames, standing.frames)
         assert any("90° from world Z" in w for w in lying.warnings), lying.warnings
     assert not any("world Z" in w for w in standing.warnings)
+    assert standing_contacts and contacts(kp, obj, lying) == standing_contacts
 
 
 # ---------------------------------------------------------------------- two slots, one action
@@ -174,6 +186,12 @@ def test_a_value_out_of_range_is_named_as_given_and_a_wrong_type_in_one_line(bpy
     with pytest.raises(kp.errors.ParameterError, match="method 'uniform' has no parameter tau"):
         kp.api.detect(obj, "uniform", tau=0.1)
     assert_same(snapshot(bpy, kp), before)
+    for kwargs, words in (({"reduce_mode": 'ERROR', "max_error_cm": 0.0}, "above 0 cm, not 0.0"),
+                          ({"reduce_mode": 'RATIO', "reduce_ratio": 1.5}, r"in \(0, 1\], not 1.5"),
+                          ({"reduce_mode": 'FRAMES', "reduce_frames": 1}, "n_frames 1 < 2")):
+        with pytest.raises(RuntimeError, match=words):
+            bpy.ops.keypose.reduce(**kwargs)
+        assert_same(snapshot(bpy, kp), before)
 
 
 def test_the_html_report_numbers_frames_as_the_markers_do(bpy, kp, synthetic, tmp_path):
