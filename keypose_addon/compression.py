@@ -32,7 +32,7 @@ from ..core.reduce import (
 from ..core.threads import background
 from . import fastsample, writing
 from .actions import action_fcurves, object_action
-from .sampling import bone_hierarchy
+from .sampling import bone_hierarchy, in_metres, metres_per_unit
 
 MODEL_MARGIN = 0.01  # the model aims this much (relative) under a bound, for float32 keys
 MAX_MEASURED_ROUNDS = 50  # rounds of write, measure, key more: each only adds keys, so it ends
@@ -90,7 +90,8 @@ def _poser(model, keys):
         posed = model
         if model.object_parent.ndim == 3:  # a moving parent: its matrices on these frames
             posed = replace(model, object_parent=model.object_parent[rows])
-        return posed.positions({k: values[:, i] for i, k in columns}, n_frames=len(values))
+        return in_metres(posed.positions({k: values[:, i] for i, k in columns}, n_frames=len(values)),
+                         bpy.context.scene)  # as `api.sample` measures the result
 
     return positions
 
@@ -110,7 +111,7 @@ def _reach(obj, keys):
     for a in range(len(names)):
         reach[a] = np.linalg.norm(heads[below[:, a]] - heads[a], axis=1).max(initial=reach[a])
     whole = float(np.linalg.norm(np.concatenate([heads, tails]), axis=1).max(initial=0.0))
-    scale = float(np.linalg.norm(np.array(obj.matrix_world)[:3, :3], axis=0).max())
+    scale = float(np.linalg.norm(np.array(obj.matrix_world)[:3, :3], axis=0).max()) * metres_per_unit(bpy.context.scene)
     index = {n: i for i, n in enumerate(names)}
     sensitivity = np.zeros(len(keys))
     influence = np.zeros((len(names), len(keys)), dtype=bool)

@@ -54,25 +54,37 @@ def import_bvh(bpy, path, global_scale):
 # ------------------------------------------------------------------------------ scene units
 
 
-def test_a_centimetre_scene_gives_the_key_poses_and_positions_of_the_metre_scene(bpy, kp, scene, units,
-                                                                                   cmu_bvh):
+def measured(kp, obj):
+    """Key poses of all the take, positions fast and frame by frame, a reduction to 1 cm of 300 frames."""
+    frames = kp.api.detect(obj).frames
+    positions = kp.api.sample(obj).positions, kp.api.sample(obj, 1, 30, exact=True).positions
+    return frames, *positions, kp.api.reduce(obj, kp.api.detect(obj, frame_end=300), max_error_cm=1.0)
+
+
+def test_a_centimetre_scene_gives_the_key_poses_positions_and_errors_of_the_metre_scene(bpy, kp, scene, units,
+                                                                                          cmu_bvh):
     """The same BVH imported in metres, then with global_scale for centimetres in a scene of unit
-    scale 0.01 (one unit a centimetre, as FBX from game pipelines): the same key poses, and
-    positions in real metres equal to 1e-4 m, on the fast path and frame by frame."""
+    scale 0.01 (one unit a centimetre, as FBX from game pipelines): the same key poses, positions
+    in real metres equal to 1e-4 m (on the fast path and frame by frame), and a reduction to 1 cm
+    keeps the same frames with the same errors in real cm."""
     path, metres_per_file_unit = cmu_bvh
     metre = import_bvh(bpy, path, metres_per_file_unit)
-    found = {"metre": (kp.api.detect(metre).frames, kp.api.sample(metre).positions,
-                       kp.api.sample(metre, 1, 30, exact=True).positions)}
+    found = {"metre": measured(kp, metre)}
     bpy.data.objects.remove(metre)
     units.system, units.scale_length = 'METRIC', 0.01
     centimetre = import_bvh(bpy, path, 100 * metres_per_file_unit)
     assert np.ptp(np.array([b.head_local for b in centimetre.data.bones])[:, 2]) > 10  # units are cm here
-    found["cm"] = (kp.api.detect(centimetre).frames, kp.api.sample(centimetre).positions,
-                   kp.api.sample(centimetre, 1, 30, exact=True).positions)
-    (frames_m, fast_m, exact_m), (frames_cm, fast_cm, exact_cm) = found["metre"], found["cm"]
+    found["cm"] = measured(kp, centimetre)
+    (frames_m, fast_m, exact_m, reduced_m), (frames_cm, fast_cm, exact_cm, reduced_cm) = found["metre"], found["cm"]
     assert len(frames_m) >= 3
     np.testing.assert_array_equal(frames_cm, frames_m)
     assert np.abs(fast_cm - fast_m).max() < 1e-4 and np.abs(exact_cm - exact_m).max() < 1e-4
+    assert 0.3 < reduced_m["max_error_cm"] <= 1.0  # the bound holds in real cm, and is not met trivially
+    assert reduced_cm["frames_kept"] == reduced_m["frames_kept"]
+    for error in ("mean_error_cm", "max_error_cm"):
+        assert abs(reduced_cm[error] - reduced_m[error]) < 1e-3
+    original = bpy.data.actions[reduced_cm["source_action"]]
+    kp.actions.assign_action(centimetre, original, kp.actions.object_action(centimetre)[1])
     units.system = 'NONE'  # raw units: Blender shows no unit, and a unit is a metre
     assert np.abs(kp.api.sample(centimetre, 1, 30).positions - 100 * exact_m).max() < 1e-2
 
