@@ -55,9 +55,12 @@ class KEYPOSE_OT_detect(ReportingOperator, Operator):
     def detect_armature(self, context, obj, found):
         if self.markers:
             guards.require_markable(obj, self.target)  # before anything is written
-        # only the chosen method's parameters, and only those given: the rest keep the method's defaults
-        params = {p.name: _as_typed(getattr(self, p.name)) for p in DETECTORS[self.method].params
-                  if self.properties.is_property_set(p.name)}
+        # only the chosen method's parameters, and only those given: the rest keep the method's defaults;
+        # another method's, given (or left set in the redo panel when the method changed), are named
+        own = {p.name for p in DETECTORS[self.method].params}
+        given = {p.name for cls in DETECTORS.values() for p in cls.params if self.properties.is_property_set(p.name)}
+        params = {name: _as_typed(getattr(self, name)) for name in own & given}
+        ignored = sorted(given - own)
         body_map = {p: getattr(self, MAP_PREFIX + p) for p in BODY_POINTS if getattr(self, MAP_PREFIX + p)}
         start, end = (self.frame_start, self.frame_end) if self.use_frame_range else (None, None)
         with ProgressReport(context.window_manager) as progress:
@@ -68,7 +71,8 @@ class KEYPOSE_OT_detect(ReportingOperator, Operator):
         curves.remember(obj, keyposes)
         found.append(keyposes)
         frames = api.scene_frames(keyposes)
-        return f"{len(frames)} key poses ({self.method}): {_frame_list(frames)}", keyposes.warnings
+        notes = [f"{name} is not a parameter of {self.method}: ignored" for name in ignored]
+        return f"{len(frames)} key poses ({self.method}): {_frame_list(frames)}", notes + keyposes.warnings
 
 
 KEYPOSE_OT_detect.__annotations__.update(param_properties())

@@ -296,3 +296,12 @@ def test_a_batch_reports_the_frames_of_the_markers_in_json_and_html(keypose, cmu
     (entry,) = json.loads(report.read_text())
     assert entry["frames"] and min(entry["frames"]) > 21
     assert sorted({int(f) for f in re.findall(r"frame (\d+)", html.read_text())}) == entry["frames"]
+
+
+def test_the_operator_names_a_parameter_its_method_does_not_take(bpy, kp, synthetic, capfd):
+    """Not refused: the redo panel keeps a parameter set when the method is changed there."""
+    capfd.readouterr()
+    assert bpy.ops.keypose.detect(method='uniform', tau=0.1, interval=0.5) == {'FINISHED'}
+    warnings = [line for line in capfd.readouterr().out.splitlines() if line.startswith("Warning:")]
+    assert any("tau is not a parameter of uniform: ignored" in w for w in warnings), warnings
+    assert not any("interval" in w for w in warnings)
