@@ -8,8 +8,12 @@ it (knee below hip, hand below elbow) and, among equals, the bone nearest the ro
 """
 
 import re
+from dataclasses import dataclass, field
+
+import numpy as np
 
 from .errors import MappingError
+from .structure import combine
 
 CENTRE_POINTS = ("pelvis", "spine", "chest", "neck", "head")
 LIMB_POINTS = ("shoulder", "elbow", "hand", "hip", "knee", "foot", "toe")
@@ -43,6 +47,18 @@ _SIDE_WORD = re.compile(r"(?:^|[-_ .])(left|right|l|r)(?=$|[-_ .])", re.I)
 _SIDE_START = re.compile(r"^((?i:left|right))(?=[A-Z0-9_\- .])|^([lLrR])(?=[A-Z])")
 _SIDE_END = re.compile(r"(?<=[a-z])(left|right|L|R)$")
 _TRAILING_NUMBER = re.compile(r"[-_ .]?0*\d+$")
+
+
+@dataclass
+class BodyMap:
+    """Body point -> bone name, each with its evidence, and warnings for the user.
+
+    Evidence is "name", "structure", "both" (name and shape agree) or "override".
+    """
+
+    points: dict
+    evidence: dict = field(default_factory=dict)
+    warnings: list = field(default_factory=list)
 
 
 def _stem(text):
@@ -89,24 +105,11 @@ def _is_below(parents, joint, ancestor):
     return False
 
 
-def map_body_points(names, parents, overrides=None, required=BODY_POINTS):
-    """Map body points to bone names: {point: name} for every point found.
-
-    `overrides` ({point: bone name}) wins over the automatic choice. Raises MappingError
-    naming the `required` points that cannot be found, or an override naming no bone.
-    """
-    names = list(names)
-    parents = list(parents)
-    overrides = {k: v for k, v in (overrides or {}).items() if v}
-    for point, bone in overrides.items():
-        if point not in BODY_POINTS:
-            raise MappingError([point], f"unknown body point {point!r}; body points are "
-                               + ", ".join(BODY_POINTS))
-        if bone not in names:
-            raise MappingError([point], f"body point {point}: the rig has no bone named {bone!r}")
+def map_by_names(names, parents, chosen=None):
+    """{point: joint index} found from the bone names alone (with `chosen` points fixed)."""
     parsed = [parse_bone_name(n) for n in names]
     depth = _depths(parents)
-    chosen = {p: names.index(b) for p, b in overrides.items()}
+    chosen = dict(chosen or {})
 
     def pick(point, kind, side, below=None):
         used = set(chosen.values())
@@ -133,15 +136,68 @@ def map_body_points(names, parents, overrides=None, required=BODY_POINTS):
                 if point not in chosen:
                     pick(point, kind, side, below=above)
                 above = chosen.get(point, above)
+    return chosen
+
+
+def map_body_points(names, parents, overrides=None, required=BODY_POINTS, positions=None):
+    """Map body points to bone names: {point: name} for every point found (see `map_rig`)."""
+    return map_rig(names, parents, positions, overrides, required).points
+
+
+def map_motion(motion, overrides=None, required=BODY_POINTS):
+    """`map_rig` of a Motion, its shape read from up to `SHAPE_FRAMES` frames spread over it."""
+    frames = np.unique(np.linspace(0, motion.n_frames - 1, min(motion.n_frames, SHAPE_FRAMES)).astype(int))
+    positions = motion.positions[frames] if motion.n_frames else None
+    if positions is not None and not np.isfinite(positions).all():
+        positions = None  # the detector names the bad joint and frame; names alone map here
+    return map_rig(motion.names, motion.parents, positions, overrides, required)
+
+
+def map_rig(names, parents, positions=None, overrides=None, required=BODY_POINTS):
+    """The body points of a rig, how each was decided, and what to warn about (`BodyMap`).
+
+    With `positions` ((J, 3) rest or (F, J, 3) frames) the skeleton's shape is the first
+    witness (`structure.find_body`) and names break ties and give the sides; without, names
+    alone (`map_by_names`). `overrides` ({point: bone name}) win over both. Raises
+    MappingError naming the `required` points that cannot be found, or an override naming
+    no bone, before any work.
+    """
+    names = list(names)
+    parents = list(parents)
+    overrides = {k: v for k, v in (overrides or {}).items() if v}
+    for point, bone in overrides.items():
+        if point not in BODY_POINTS:
+            raise MappingError([point], f"unknown body point {point!r}; body points are "
+                               + ", ".join(BODY_POINTS))
+        if bone not in names:
+            raise MappingError([point], f"body point {point}: the rig has no bone named {bone!r}")
+    fixed = {p: names.index(b) for p, b in overrides.items()}
+    by_name = map_by_names(names, parents, fixed)
+    warnings = []
+    if positions is None:
+        chosen, evidence = by_name, {p: "name" for p in by_name}
+    else:
+        try:
+            chosen, evidence, warnings = combine(names, parents, positions, by_name)
+        except MappingError as error:
+            if all(p in by_name for p in required):
+                chosen, evidence = by_name, {p: "name" for p in by_name}
+                warnings = [f"{error}; mapped from the bone names alone"]
+            else:
+                raise MappingError([p for p in required if p not in by_name], str(error)) from None
+        chosen.update(fixed)
+    evidence.update({p: "override" for p in fixed})
     missing = [p for p in required if p not in chosen]
     if missing:
         raise MappingError(missing, "cannot find body points " + ", ".join(missing)
                            + " among the bones " + ", ".join(names[:40])
                            + ("…" if len(names) > 40 else "")
                            + "; set them by hand (body-point override)")
-    return {p: names[chosen[p]] for p in BODY_POINTS if p in chosen}
+    points = {p: names[chosen[p]] for p in BODY_POINTS if p in chosen}
+    return BodyMap(points, {p: evidence[p] for p in points}, warnings)
 
 
+SHAPE_FRAMES = 16  # frames of a motion that show its skeleton's shape and where it bends
 SIZE_SAMPLES = 10_000  # frames enough for a median bone length; a long take is subsampled
 
 
@@ -152,8 +208,6 @@ def body_size(motion, mapping):
     without those points, `Motion.body_height()` (bone chains). Parameters given in body
     heights multiply this, so they survive a change of rig or unit.
     """
-    import numpy as np
-
     step = max(1, motion.n_frames // SIZE_SAMPLES)
 
     def seg(a, b):

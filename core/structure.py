@@ -1,0 +1,358 @@
+"""Body points found from a skeleton's shape: its hierarchy and where its joints are.
+
+Names cannot cover every studio's rig, so the skeleton is the first witness. A humanoid is a
+pelvis from which two legs leave downwards and a trunk rises to a chest, from which two arms
+leave and a neck and head continue upwards. `find_body` tries every joint as the pelvis and
+every branching joint of its trunk as the chest, scores the legs' and arms' symmetry, and keeps
+the best. Inside a limb, the joints are told apart by proportions (upper arm about 1.3 forearms,
+thigh about one shin, collar, hand and foot short) and, where several frames are given, by
+where the chain bends: twist bones never bend, knees and elbows do. Everything is a ratio of
+lengths or an angle, so the unit, the up axis and the rest pose (T, A, relaxed) do not matter.
+Left and right come from the facing direction: toes, knees and face bones point forwards.
+"""
+
+import re
+
+import numpy as np
+
+from .errors import MappingError
+
+COINCIDENT = 1e-3  # of the body size: joints this close are one joint (zero-length bones)
+STRAIGHT_DEG = 3.0  # a joint that never bends more than this is inside a bone (a twist bone)
+# (upper / lower segment ratio, most collar or hip offset, most hand or foot) in lower+upper
+ARM = (1.27, 0.65, 0.55)
+LEG = (1.0, 0.35, 0.45)
+MAX_ASYMMETRY = 0.25  # |log| of the length ratio of the two arms or the two legs
+HELPER = re.compile(r"(^|[^a-z])(org|mch|ik|fk|ctrl|pole|helper|twist|roll|target|prop|tgt)"
+                    r"($|[^a-z])", re.I)
+
+
+class Skeleton:
+    """Hierarchy, sampled positions (F, J, 3) and derived lengths of a rig."""
+
+    def __init__(self, names, parents, positions):
+        self.names = list(names)
+        self.parents = list(parents)
+        pos = np.asarray(positions, dtype=np.float64)
+        self.pos = pos[None] if pos.ndim == 2 else pos
+        self.ref = self.pos[0]
+        n = len(self.parents)
+        self.children = [[] for _ in range(n)]
+        for j, p in enumerate(self.parents):
+            if p >= 0:
+                self.children[p].append(j)
+        bone = np.zeros(n)
+        for j, p in enumerate(self.parents):
+            if p >= 0:
+                bone[j] = float(np.median(np.linalg.norm(self.pos[:, j] - self.pos[:, p], axis=1)))
+        self.bone = bone
+        reach, main = np.zeros(n), [-1] * n  # longest path down from each joint, its first child
+        for j in range(n - 1, -1, -1):
+            for c in self.children[j]:
+                if bone[c] + reach[c] > reach[j] or main[j] < 0:
+                    reach[j], main[j] = max(reach[j], bone[c] + reach[c]), c
+        self.reach, self.main = reach, main
+        self.size = float(reach.max()) if n else 0.0
+        self.helper = [bool(HELPER.search(name)) for name in self.names]
+
+    def branch(self, c):
+        return self.bone[c] + self.reach[c]
+
+    def path(self, start):
+        """The joints from `start` down the longest chain to a leaf."""
+        out = [start]
+        while self.main[out[-1]] >= 0:
+            out.append(self.main[out[-1]])
+        return out
+
+    def branches(self, j):
+        """Child branches of `j`, looking through a child that sits on `j` and forks again."""
+        out = []
+        for c in self.children[j]:
+            forks = [g for g in self.children[c] if self.branch(g) > 0.3 * self.branch(c)]
+            if len(forks) >= 2 and self.bone[c] <= 0.05 * self.branch(c):
+                out.extend(self.branches(c))
+            elif self.branch(c) > 0:
+                out.append(c)
+        return out
+
+    def bend(self, a, b, c):
+        """Largest angle (degrees) over the frames between the bones a→b and b→c."""
+        u, v = self.pos[:, b] - self.pos[:, a], self.pos[:, c] - self.pos[:, b]
+        cos = np.einsum("fi,fi->f", u, v) / np.maximum(
+            np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1), 1e-12)
+        return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))).max())
+
+
+def limb_joints(sk, base, start, shape):
+    """(root, middle, end, next, score) of a limb leaving joint `base` through child `start`.
+
+    The chain is the longest path; joints on top of their parent and, with several frames,
+    joints that never bend (twist bones) are skipped. Of the remaining joints, the three whose
+    two segments have the limb's proportions, with little before and after them, are chosen.
+    """
+    ratio, most_before, most_after = shape
+    path = sk.path(start)
+    kept, last = [], base
+    for j in path:
+        if np.linalg.norm(sk.ref[j] - sk.ref[last]) > COINCIDENT * sk.size:
+            kept.append(j)
+            last = j
+    if len(sk.pos) > 1:
+        kept = [j for i, j in enumerate(kept) if i in (0, len(kept) - 1)
+                or sk.bend(kept[i - 1], j, kept[i + 1]) > STRAIGHT_DEG]
+    if len(kept) < 3:
+        return None
+    along = np.concatenate([[np.linalg.norm(sk.ref[kept[0]] - sk.ref[base])],
+                            np.linalg.norm(np.diff(sk.ref[kept], axis=0), axis=1)]).cumsum()
+    total = along[-1]
+    best = None
+    for i in range(min(3, len(kept) - 2)):
+        for k in range(i + 1, len(kept) - 1):
+            for m in range(k + 1, len(kept)):
+                upper, lower = along[k] - along[i], along[m] - along[k]
+                if upper <= 0 or lower <= 0:
+                    continue
+                length = upper + lower
+                score = abs(np.log(upper / lower / ratio))
+                score += 2 * max(0.0, along[i] / length - most_before)
+                score += 2 * max(0.0, (total - along[m]) / length - most_after)
+                if len(sk.pos) > 1:
+                    score -= 0.002 * min(sk.bend(kept[i], kept[k], kept[m]), 60.0)
+                forks = [c for c in sk.children[kept[m]] if sk.reach[c] > 0]
+                if len(forks) >= 2 or not sk.children[kept[m]]:
+                    score -= 0.05  # a hand ends where fingers fork, or the chain stops
+                if best is None or score < best[4]:
+                    nxt = kept[m + 1] if m + 1 < len(kept) else None
+                    best = (kept[i], kept[k], kept[m], nxt, score)
+    return best
+
+
+def _unit(v):
+    n = np.linalg.norm(v)
+    return v / n if n > 0 else v
+
+
+def _tip(sk, start):
+    return sk.path(start)[-1]
+
+
+def _chest_candidates(sk, torso):
+    """Joints along the trunk's longest chain with three or more branches (arms and neck)."""
+    return [j for j in sk.path(torso) if len(sk.branches(j)) >= 3]
+
+
+def _pairs(items):
+    return [(a, b) for i, a in enumerate(items) for b in items[i + 1:]]
+
+
+def _symmetry(a, b):
+    return abs(np.log(max(a, 1e-12) / max(b, 1e-12)))
+
+
+def _humanoid_at(sk, p):
+    """The best humanoid with pelvis `p`, as (score, parts), or None."""
+    best = None
+    roots = sk.branches(p)
+    for torso in roots:
+        for chest in _chest_candidates(sk, torso):
+            up = _unit(sk.ref[chest] - sk.ref[p])
+            if not np.any(up):
+                continue
+            legs = []
+            for c in roots:
+                if c == torso:
+                    continue
+                tip = sk.ref[_tip(sk, c)] - sk.ref[p]
+                if np.dot(_unit(tip), up) < -0.5:
+                    legs.append(c)
+            tops = sk.branches(chest)
+            heads = [c for c in tops if np.dot(_unit(sk.ref[_tip(sk, c)] - sk.ref[chest]), up) > 0.3]
+            for la, lb in _pairs(legs):
+                leg_score = _symmetry(sk.branch(la), sk.branch(lb))
+                for aa, ab in _pairs(tops):
+                    arm_score = _symmetry(sk.branch(aa), sk.branch(ab))
+                    if max(leg_score, arm_score) > MAX_ASYMMETRY:
+                        continue
+                    for head in heads:
+                        if head in (aa, ab):
+                            continue
+                        leg = (sk.branch(la) + sk.branch(lb)) / 2
+                        arm = (sk.branch(aa) + sk.branch(ab)) / 2
+                        if not 0.4 < leg / arm < 3.0:
+                            continue
+                        score = leg_score + arm_score - 1e-3 * (leg + arm) / sk.size
+                        score += 0.01 * sum(sk.helper[j] for j in (p, la, lb, aa, ab, head, chest))
+                        if best is None or score < best[0]:
+                            best = (score, dict(pelvis=p, chest=chest, head=head,
+                                                legs=(la, lb), arms=(aa, ab), up=up))
+    return best
+
+
+def _describe(sk):
+    """What a rig that is no humanoid has: its long chains, and which way they leave."""
+    root = int(np.argmax(sk.reach - 1e-9 * np.arange(len(sk.reach))))
+    chains = [c for c in sk.branches(root) if sk.branch(c) > 0.2 * sk.size]
+    down = sum(1 for c in chains if sk.ref[_tip(sk, c)][2] < sk.ref[root][2])
+    return (f"{len(chains)} limb chains leave its biggest fork {sk.names[root]!r}, "
+            f"{down} below it and {len(chains) - down} above")
+
+
+def find_body(names, parents, positions):
+    """{body point: joint index} of a humanoid from its shape, or MappingError saying what it is.
+
+    `positions` is (J, 3) for a rest pose or (F, J, 3) for sampled frames (the first is the
+    reference pose). Sides are given as 'a'/'b' pairs, resolved by `orient`.
+    """
+    sk = Skeleton(names, parents, positions)
+    if len(sk.names) < 5 or sk.size <= 0:
+        raise MappingError(("pelvis",), f"not a humanoid: {len(sk.names)} bones, no body to map")
+    best = None
+    for p in range(len(sk.names)):
+        if len(sk.branches(p)) >= 3:
+            found = _humanoid_at(sk, p)
+            if found and (best is None or found[0] < best[0]):
+                best = found
+    if best is None:
+        raise MappingError(("pelvis",), f"not a humanoid: {_describe(sk)}; a humanoid has two legs "
+                           "below a pelvis and two arms and a head above it")
+    parts = best[1]
+    body = {"pelvis": parts["pelvis"], "chest": parts["chest"]}
+    trunk = _between(sk, parts["pelvis"], parts["chest"])
+    moved = [j for j in trunk if np.linalg.norm(sk.ref[j] - sk.ref[parts["pelvis"]]) > COINCIDENT * sk.size]
+    body["spine"] = moved[0] if moved else parts["chest"]
+    above = [j for j in sk.path(parts["head"])
+             if np.linalg.norm(sk.ref[j] - sk.ref[parts["chest"]]) > COINCIDENT * sk.size]
+    forks = [j for j in above[1:] if len(sk.children[j]) >= 2]
+    if len(above) >= 2:
+        body["neck"] = above[0]
+        body["head"] = forks[0] if forks else above[-1]
+    elif above:
+        body["head"] = above[0]
+    arm_a, arm_b = parts["arms"]
+    leg_a, leg_b = parts["legs"]
+    if np.dot(sk.ref[arm_a] - sk.ref[arm_b], sk.ref[leg_a] - sk.ref[leg_b]) < 0:
+        parts["arms"] = (arm_b, arm_a)  # side a is one side of the body, arm and leg
+    sides = {}
+    for tag, (a, b) in (("arm", parts["arms"]), ("leg", parts["legs"])):
+        base = parts["chest"] if tag == "arm" else parts["pelvis"]
+        for side, start in (("a", a), ("b", b)):
+            limb = limb_joints(sk, base, start, ARM if tag == "arm" else LEG)
+            if limb is None:
+                raise MappingError(("pelvis",), f"not a humanoid: the {tag} from {sk.names[start]!r} "
+                                   "has fewer than three joints")
+            sides[tag, side] = limb
+    for side in "ab":
+        shoulder, elbow, hand, _, _ = sides["arm", side]
+        hip, knee, foot, toe, _ = sides["leg", side]
+        body.update({f"shoulder_{side}": shoulder, f"elbow_{side}": elbow, f"hand_{side}": hand,
+                     f"hip_{side}": hip, f"knee_{side}": knee, f"foot_{side}": foot})
+        if toe is not None:
+            body[f"toe_{side}"] = toe
+    return body, sk, parts["up"]
+
+
+def _between(sk, top, joint):
+    """Joints strictly between `top` and its descendant `joint`, top down."""
+    out = []
+    j = sk.parents[joint]
+    while j >= 0 and j != top:
+        out.append(j)
+        j = sk.parents[j]
+    return out[::-1]
+
+
+def facing_left(sk, body, up):
+    """How sure (> 0) that side 'a' is the character's left, from what points forwards.
+
+    With left = hip_a - hip_b, forward is left × up. Toes point forwards from the feet, knees
+    bend forwards from the hip–foot line, and face bones (eyes, jaw) lie in front of the head.
+    """
+    left = _unit(np.mean(sk.pos[:, body["hip_a"]] - sk.pos[:, body["hip_b"]], axis=0)
+                 + np.mean(sk.pos[:, body["shoulder_a"]] - sk.pos[:, body["shoulder_b"]], axis=0))
+    forward = np.cross(left, up)
+    votes = 0.0
+    for s in "ab":
+        foot = sk.pos[:, body[f"foot_{s}"]]
+        if f"toe_{s}" in body:
+            votes += np.dot(_unit(np.mean(sk.pos[:, body[f"toe_{s}"]] - foot, axis=0)), forward)
+        mid = (sk.pos[:, body[f"hip_{s}"]] + foot) / 2
+        bend = np.mean(sk.pos[:, body[f"knee_{s}"]] - mid, axis=0)
+        votes += 0.5 * np.dot(bend, forward) / max(np.linalg.norm(bend), 1e-3 * sk.size)
+    head = body.get("head")
+    if head is not None:
+        face = [c for c in sk.children[head] if sk.reach[c] + sk.bone[c] < 0.1 * sk.size]
+        for c in face:
+            votes += 0.2 * np.dot(_unit(np.mean(sk.pos[:, c] - sk.pos[:, head], axis=0)), forward) / len(face)
+    return float(votes)
+
+
+LIMB_KINDS = ("shoulder", "elbow", "hand", "hip", "knee", "foot", "toe")
+
+
+def combine(names, parents, positions, by_name):
+    """Shape and names together: ({point: joint}, {point: evidence}, warnings).
+
+    `by_name` is the names' own mapping ({point: joint}). Names decide which side is the
+    left where they name the limbs, else the facing direction does. A limb point where names
+    and shape disagree takes the shape's joint, with a warning; a centre point takes the
+    name's joint if it lies on the trunk (the names know a rig's own idea of spine and chest).
+    """
+    body, sk, up = find_body(names, parents, positions)
+    warnings = []
+
+    def same(i, j):
+        return i == j or bool(np.all(np.linalg.norm(sk.pos[:, i] - sk.pos[:, j], axis=1)
+                                     <= COINCIDENT * sk.size))
+
+    votes = 0
+    for kind in LIMB_KINDS:
+        for side, sign in (("a", 1), ("b", -1)):
+            j = body.get(f"{kind}_{side}")
+            if j is None:
+                continue
+            votes += sign * (same(j, by_name.get(f"{kind}_l", -1)) - same(j, by_name.get(f"{kind}_r", -1)))
+    if votes:
+        a_is_left = votes > 0
+    else:
+        facing = facing_left(sk, body, up)
+        a_is_left = facing >= 0
+        if abs(facing) < 0.2:
+            warnings.append("left and right could not be told apart (no toes, knees or face point "
+                            "forwards, no side in the names); check the sides or set them by hand")
+    rename = {"a": "l", "b": "r"} if a_is_left else {"a": "r", "b": "l"}
+    shaped = {}
+    for point, j in body.items():
+        kind, _, side = point.partition("_")
+        shaped[f"{kind}_{rename[side]}" if side else point] = j
+    trunk = set(sk.path(body["chest"])) | set(_between(sk, body["pelvis"], body["chest"]))
+    trunk |= {body["pelvis"], body["chest"]} | set(sk.path(body.get("head", body["chest"])))
+    chosen, evidence = {}, {}
+    for point in set(shaped) | set(by_name):
+        s, n = shaped.get(point), by_name.get(point)
+        centre = "_" not in point
+        if s is None:
+            below = n is not None and (n in trunk if centre else _below(sk, n, shaped.get(
+                f"foot_{point[-1]}" if point.startswith("toe") else point, -1)))
+            if below:
+                chosen[point], evidence[point] = n, "name"
+            continue
+        if n is None:
+            chosen[point], evidence[point] = s, "structure"
+        elif same(s, n):
+            chosen[point], evidence[point] = n, "both"
+        elif centre and n in trunk:
+            chosen[point], evidence[point] = n, "name"
+        else:
+            chosen[point], evidence[point] = s, "structure"
+            warnings.append(f"{point}: the names say {names[n]!r}, the skeleton's shape says "
+                            f"{names[s]!r}; the shape is used")
+    return chosen, evidence, warnings
+
+
+def _below(sk, joint, ancestor):
+    while joint >= 0:
+        joint = sk.parents[joint]
+        if joint == ancestor:
+            return True
+    return False
