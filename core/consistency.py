@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import MotionError
-from .skeleton import BODY_POINTS, body_size, map_body_points
+from .skeleton import BODY_POINTS, body_size, map_motion
 
 POSE_POINTS = tuple(p for p in BODY_POINTS if p != "pelvis")
 
@@ -23,7 +23,7 @@ def normalised_poses(motion, mapping=None, step=1):
     The heading is the direction perpendicular to the hip line in the ground plane, so the
     same movement performed facing another way gives the same poses.
     """
-    mapping = mapping or map_body_points(motion.names, motion.parents)
+    mapping = mapping or map_motion(motion).points
     points = [p for p in POSE_POINTS if p in mapping]
     pos = motion.positions[::step]
     pelvis = pos[:, motion.index(mapping["pelvis"])]

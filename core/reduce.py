@@ -46,7 +46,7 @@ import numpy as np
 
 from .errors import MappingError, ParameterError
 from .metrics import joint_errors_cm
-from .skeleton import body_size, map_body_points
+from .skeleton import body_size, map_motion
 
 DEFAULT_TOLERANCE_CM = 0.25  # joint motion a channel may skip a kept frame for, without a bound
 CHANNEL_SHARE = 0.75  # of an error bound, what one channel may spend by skipping a kept frame
@@ -896,7 +896,7 @@ def find_contacts(motion, body_map=None, height=0.03, speed=0.15, min_duration_s
     Slow: it moves less than `speed` body sizes per second (central differences over 1/60 s).
     Runs of contact frames closer than `gap_s` merge, and shorter than `min_duration_s` go.
     """
-    mapping = map_body_points(motion.names, motion.parents, body_map, required=())
+    mapping = map_motion(motion, body_map, required=()).points
     found = [p for p in CONTACT_POINTS if p in mapping]
     if not any(p.startswith("foot") for p in found):
         raise MappingError(["foot_l", "foot_r"], "contacts need the feet: cannot find foot_l or foot_r "

@@ -41,11 +41,9 @@ class Skeleton:
         for j, p in enumerate(self.parents):
             if p >= 0:
                 self.children[p].append(j)
-        bone = np.zeros(n)
-        for j, p in enumerate(self.parents):
-            if p >= 0:
-                bone[j] = float(np.median(np.linalg.norm(self.pos[:, j] - self.pos[:, p], axis=1)))
-        self.bone = bone
+        up = np.array([max(p, 0) for p in self.parents], dtype=np.int64)
+        bone = np.median(np.linalg.norm(self.pos - self.pos[:, up], axis=2), axis=0) if n else np.zeros(0)
+        self.bone = bone = np.where(np.asarray(self.parents) >= 0, bone, 0.0)
         reach, main = np.zeros(n), [-1] * n  # longest path down from each joint, its first child
         for j in range(n - 1, -1, -1):
             for c in self.children[j]:
@@ -270,7 +268,8 @@ def facing_left(sk, body, up):
     """
     left = _unit(np.mean(sk.pos[:, body["hip_a"]] - sk.pos[:, body["hip_b"]], axis=0)
                  + np.mean(sk.pos[:, body["shoulder_a"]] - sk.pos[:, body["shoulder_b"]], axis=0))
-    forward = np.cross(left, up)
+    forward = np.array([left[1] * up[2] - left[2] * up[1], left[2] * up[0] - left[0] * up[2],
+                        left[0] * up[1] - left[1] * up[0]])
     votes = 0.0
     for s in "ab":
         foot = sk.pos[:, body[f"foot_{s}"]]

@@ -35,6 +35,7 @@ class KeyPoses:
     n_frames: int
     fps: float
     body_points: dict = field(default_factory=dict)  # body point -> joint name used
+    evidence: dict = field(default_factory=dict)  # body point -> "name", "structure", "both", "override"
     warnings: list = field(default_factory=list)
     frame_start: int = 0  # the scene frame of index 0, where the motion came from Blender
 
@@ -86,23 +87,30 @@ class Detector:
 
     def detect(self, motion, body_map=None):
         """Key poses of `motion`; `body_map` maps body points to joint names (auto if None)."""
-        from ..skeleton import map_body_points
+        from ..skeleton import map_motion
 
         if motion.n_frames < self.min_frames:
             raise MotionError(
                 f"{motion.label}: {self.name} needs at least {self.min_frames} frames, "
                 f"the motion has {motion.n_frames}"
             )
-        mapping = {}
+        mapping, evidence, warnings = {}, {}, []
         if self.body_points:
-            mapping = map_body_points(motion.names, motion.parents, overrides=body_map,
-                                      required=self.body_points)
+            found = map_motion(motion, body_map,
+                               required=[p for p in self.body_points if p not in OPTIONAL_POINTS])
+            mapping, evidence, warnings = found.points, found.evidence, list(found.warnings)
+            lacking = [p for p in self.body_points if p not in mapping]
+            if lacking:
+                warnings.append(f"the rig has no {', '.join(lacking)}: {self.name} bridges or leaves "
+                                "out the bones they end (set them by hand to use them)")
             # size points (pelvis, head, legs) are read where present: check those too
             motion.require_finite([motion.index(j) for j in mapping.values()])
         else:
             motion.require_finite()
         result = self._detect(motion, mapping)
-        result.body_points = {p: mapping[p] for p in self.body_points}
+        result.body_points = {p: mapping[p] for p in self.body_points if p in mapping}
+        result.evidence = {p: evidence[p] for p in result.body_points}
+        result.warnings = warnings + list(result.warnings)
         return result
 
     def _detect(self, motion, mapping):
@@ -115,6 +123,29 @@ class Detector:
     def frames_of(self, seconds, fps):
         """A duration in seconds as a whole number of frames, at least 1."""
         return max(1, int(round(seconds * fps)))
+
+
+# points a rig may lack: a bone ending at one is bridged to the next point or left out
+OPTIONAL_POINTS = ("neck", "toe_l", "toe_r")
+STAND_INS = {"neck": "head"}  # the trunk without a neck bone ends at the head
+
+
+def usable_bones(bones, mapping):
+    """`bones` (body-point pairs) that the mapping can draw: a bone ending at a point the rig
+    lacks runs on to the next bone's end (pelvis→neck→head: pelvis→head) or to its stand-in,
+    else it is left out."""
+    out = []
+    for k, (a, b) in enumerate(bones):
+        if a not in mapping:
+            continue
+        if b in mapping:
+            out.append((a, b))
+            continue
+        onward = [c for a2, c in bones[k + 1:] if a2 == b and c in mapping]
+        end = onward[0] if onward else STAND_INS.get(b)
+        if end in mapping and end != a and (a, end) not in out:
+            out.append((a, end))
+    return tuple(out)
 
 
 DETECTORS: dict = {}

@@ -29,7 +29,7 @@ from ..features import (
     limb_bones,
     moving_average,
 )
-from .base import Detector, Param, local_maxima, register
+from .base import Detector, Param, local_maxima, register, usable_bones
 
 BONES = limb_bones("upper_arm", "forearm", "thigh", "shin", "foot") + (("pelvis", "neck"), ("neck", "head"))
 RESOLUTION = 1e-9  # of the curve's maximum: differences below it are rounding noise
@@ -38,9 +38,10 @@ RESOLUTION = 1e-9  # of the curve's maximum: differences below it are rounding n
 def pose_energy(motion, mapping):
     """(T,) E_t = |P_t - P_{t-1}|² · fps², with E_0 = E_1; block by block, each with the frame before."""
     energy = np.empty(motion.n_frames)
+    bones = usable_bones(BONES, mapping)
     for block in frame_blocks(motion.n_frames):
         start = max(block.start - 1, 0)
-        cosines = direction_cosines(bone_directions(motion, mapping, BONES, slice(start, block.stop)))
+        cosines = direction_cosines(bone_directions(motion, mapping, bones, slice(start, block.stop)))
         change = np.diff(cosines, axis=0)
         energy[start + 1:block.stop] = np.einsum("ti,ti->t", change, change)
     energy *= motion.fps ** 2

@@ -26,7 +26,7 @@ The simplification runs level by level (no recursion limit), vectorised over all
 import numpy as np
 
 from ..features import angles_between, bone_directions, bone_points, frame_blocks, limb_bones
-from .base import Detector, Param, local_maxima, register
+from .base import Detector, Param, local_maxima, register, usable_bones
 
 LIMBS = limb_bones("upper_arm", "forearm", "thigh", "shin")
 CENTRAL = ("pelvis", "neck")
@@ -38,7 +38,7 @@ def limb_angles(motion, mapping):
     theta = np.empty((motion.n_frames, len(LIMBS)))
     for block in frame_blocks(motion.n_frames):
         theta[block] = angles_between(bone_directions(motion, mapping, LIMBS, block),
-                                      bone_directions(motion, mapping, (CENTRAL,), block))
+                                      bone_directions(motion, mapping, usable_bones((CENTRAL,), mapping), block))
     return np.round(np.degrees(theta, out=theta), ANGLE_DECIMALS, out=theta)
 
 
