@@ -30,8 +30,8 @@ SYNONYMS = {
               "chestupper", "upperchest", "spine3", "spine03", "chest2"),
     "neck": ("neck", "lowerneck", "neck1", "neck01", "necklower", "necktwist01", "spine004"),
     "head": ("head", "spine006"),
-    "shoulder": ("upperarm", "humerus", "shldrbend", "shldr", "arm", "uparm", "shoulder"),
-    "elbow": ("forearm", "lowerarm", "radius", "forearmbend", "elbow", "lowarm"),
+    "shoulder": ("upperarm", "humerus", "shldrbend", "shldr", "arm", "uparm", "uarm", "shoulder"),
+    "elbow": ("forearm", "lowerarm", "radius", "forearmbend", "elbow", "lowarm", "farm"),
     "hand": ("wrist", "hand"),
     "hip": ("thigh", "upleg", "upperleg", "femur", "thighbend", "hip"),
     "knee": ("shin", "calf", "lowerleg", "leg", "tibia", "knee", "lowleg", "crus"),
@@ -42,10 +42,14 @@ SYNONYMS = {
 LIMB_CHAINS = (("shoulder", "elbow", "hand"), ("hip", "knee", "foot", "toe"))
 
 _NAMESPACE = re.compile(r"^.*[:|]")
-_PREFIX = re.compile(r"^(def|org|mch|cc_base|bip0*1|b|j|jnt|bn|valvebiped\.bip01)[-_ .]", re.I)
-_SIDE_WORD = re.compile(r"(?:^|[-_ .])(left|right|l|r)(?=$|[-_ .])", re.I)
+_PREFIX = re.compile(r"^(def|org|mch|cc_base|bip\d*|b|j|jnt|bn|valvebiped\.bip01|skeleton|c)[-_ .]", re.I)
+_SIDE_WORD = re.compile(r"(?:^|[-_ .])(left|right|l|r|gauche|droite|g|d|izquierd[oa]|izq|derech[oa]|der"
+                        r"|links|rechts)(?=$|[-_ .])", re.I)
+_SIDE_KANJI = re.compile("[左右]")  # MMD: 左腕, 右ひざ
+# first letters of side words in French, Spanish, German and Japanese, as the character's l or r
+_SIDE_LETTER = {"g": "l", "d": "r", "i": "l", "左": "l", "右": "r"}
 _SIDE_START = re.compile(r"^((?i:left|right))(?=[A-Z0-9_\- .])|^([lLrR])(?=[A-Z])")
-_SIDE_END = re.compile(r"(?<=[a-z])(left|right|L|R)$")
+_SIDE_END = re.compile(r"(?<=[a-z])((?i:left|right)|L|R)$")
 _TRAILING_NUMBER = re.compile(r"[-_ .]?0*\d+$")
 
 
@@ -73,11 +77,13 @@ def parse_bone_name(name):
         if stripped == base or not stripped:
             break
         base = stripped
-    for pattern in (_SIDE_WORD, _SIDE_START, _SIDE_END):
+    for pattern in (_SIDE_KANJI, _SIDE_WORD, _SIDE_START, _SIDE_END):
         m = pattern.search(base)
         if m:
-            side = m.group(m.lastindex)[0].lower()
-            rest = base[: m.start(m.lastindex)] + base[m.end(m.lastindex):]
+            group = m.lastindex or 0
+            side = m.group(group)[0].lower()
+            side = _SIDE_LETTER.get(side, side)
+            rest = base[: m.start(group)] + base[m.end(group):]
             return side, _stem(_TRAILING_NUMBER.sub("", rest) or rest)
     low = _stem(base)
     # lower-case ASF style (lhumerus, rtibia): a side only if the rest is a limb stem
@@ -178,7 +184,8 @@ def map_rig(names, parents, positions=None, overrides=None, required=BODY_POINTS
         chosen, evidence = by_name, {p: "name" for p in by_name}
     else:
         try:
-            chosen, evidence, warnings = combine(names, parents, positions, by_name)
+            sides = [parse_bone_name(n)[0] for n in names]
+            chosen, evidence, warnings = combine(names, parents, positions, by_name, sides)
         except MappingError as error:
             if all(p in by_name for p in required):
                 chosen, evidence = by_name, {p: "name" for p in by_name}

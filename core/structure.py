@@ -289,11 +289,12 @@ def facing_left(sk, body, up):
 LIMB_KINDS = ("shoulder", "elbow", "hand", "hip", "knee", "foot", "toe")
 
 
-def combine(names, parents, positions, by_name):
+def combine(names, parents, positions, by_name, sides):
     """Shape and names together: ({point: joint}, {point: evidence}, warnings).
 
-    `by_name` is the names' own mapping ({point: joint}). Names decide which side is the
-    left where they name the limbs, else the facing direction does. A limb point where names
+    `by_name` is the names' own mapping ({point: joint}), `sides` each joint's side as its
+    name says ('l', 'r' or ''). Names decide which side is the left where they say it, else
+    the facing direction does. A limb point where names
     and shape disagree takes the shape's joint, with a warning; a centre point takes the
     name's joint if it lies on the trunk (the names know a rig's own idea of spine and chest).
     """
@@ -310,7 +311,7 @@ def combine(names, parents, positions, by_name):
             j = body.get(f"{kind}_{side}")
             if j is None:
                 continue
-            votes += sign * (same(j, by_name.get(f"{kind}_l", -1)) - same(j, by_name.get(f"{kind}_r", -1)))
+            votes += sign * ((sides[j] == "l") - (sides[j] == "r"))
     if votes:
         a_is_left = votes > 0
     else:
@@ -324,8 +325,8 @@ def combine(names, parents, positions, by_name):
     for point, j in body.items():
         kind, _, side = point.partition("_")
         shaped[f"{kind}_{rename[side]}" if side else point] = j
-    trunk = set(sk.path(body["chest"])) | set(_between(sk, body["pelvis"], body["chest"]))
-    trunk |= {body["pelvis"], body["chest"]} | set(sk.path(body.get("head", body["chest"])))
+    top = body.get("head", body["chest"])
+    trunk = {body["pelvis"], top} | set(_between(sk, body["pelvis"], top)) | set(sk.path(top))
     chosen, evidence = {}, {}
     for point in set(shaped) | set(by_name):
         s, n = shaped.get(point), by_name.get(point)
@@ -344,8 +345,9 @@ def combine(names, parents, positions, by_name):
             chosen[point], evidence[point] = n, "name"
         else:
             chosen[point], evidence[point] = s, "structure"
-            warnings.append(f"{point}: the names say {names[n]!r}, the skeleton's shape says "
-                            f"{names[s]!r}; the shape is used")
+            if not (centre and _below(sk, s, n)):  # a root above the pelvis is no contradiction
+                    warnings.append(f"{point}: the names say {names[n]!r}, the skeleton's shape says "
+                                f"{names[s]!r}; the shape is used")
     return chosen, evidence, warnings
 
 

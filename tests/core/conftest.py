@@ -22,3 +22,12 @@ def mocap():
             pytest.fail(message)
         pytest.skip(message)
     return root
+
+
+@pytest.fixture(scope="session")
+def cmu_bvh(mocap):
+    """A real CMU BVH (CGSpeed conversion): renamed into other rigs' conventions by the rig tests."""
+    path = mocap / "cmu_bvh" / "cgspeed_max_131_01.bvh"
+    if not path.is_file():
+        pytest.fail(f"{path} is missing")
+    return path
