@@ -9,6 +9,7 @@ it (knee below hip, hand below elbow) and, among equals, the bone nearest the ro
 
 import re
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -69,6 +70,7 @@ def _stem(text):
     return re.sub(r"[^a-z0-9]", "", text.lower())
 
 
+@lru_cache(maxsize=8192)
 def parse_bone_name(name):
     """(side, stem) of a bone name: side 'l', 'r' or '' and the stem without side or prefix."""
     base = _NAMESPACE.sub("", name)
@@ -117,11 +119,16 @@ def map_by_names(names, parents, chosen=None):
     depth = _depths(parents)
     chosen = dict(chosen or {})
 
+    by_stem = {}
+    for j, (side, stem) in enumerate(parsed):
+        by_stem.setdefault((side, stem), []).append(j)
+
     def pick(point, kind, side, below=None):
         used = set(chosen.values())
         best = None
-        for j, (s, stem) in enumerate(parsed):
-            if s != side or j in used or stem not in SYNONYMS[kind]:
+        for j in (j for stem in SYNONYMS[kind] for j in by_stem.get((side, stem), ())):
+            stem = parsed[j][1]
+            if j in used:
                 continue
             if below is not None and not _is_below(parents, j, below):
                 continue

@@ -22,6 +22,8 @@ STRAIGHT_DEG = 3.0  # a joint that never bends more than this is inside a bone (
 # (upper / lower segment ratio, most collar or hip offset, most hand or foot) in lower+upper
 ARM = (1.27, 0.65, 0.55)
 LEG = (1.0, 0.35, 0.45)
+MIN_BRANCH = 0.05  # of the body size: shorter branches are fingers, toes, face or helper bones
+MAX_BRANCHES = 6  # longest branches of a fork tried as limbs (legs and trunk, arms and head)
 MAX_ASYMMETRY = 0.25  # |log| of the length ratio of the two arms or the two legs
 HELPER = re.compile(r"(^|[^a-z])(org|mch|ik|fk|ctrl|pole|helper|twist|roll|target|prop|tgt)"
                     r"($|[^a-z])", re.I)
@@ -52,6 +54,7 @@ class Skeleton:
         self.reach, self.main = reach, main
         self.size = float(reach.max()) if n else 0.0
         self.helper = [bool(HELPER.search(name)) for name in self.names]
+        self._branches = {}
 
     def branch(self, c):
         return self.bone[c] + self.reach[c]
@@ -64,15 +67,21 @@ class Skeleton:
         return out
 
     def branches(self, j):
-        """Child branches of `j`, looking through a child that sits on `j` and forks again."""
+        """The longest child branches of `j` (a limb, not a finger or face bone), looking
+        through a child that sits on `j` and forks again."""
+        if j not in self._branches:
+            self._branches[j] = self._find_branches(j)
+        return self._branches[j]
+
+    def _find_branches(self, j):
         out = []
         for c in self.children[j]:
             forks = [g for g in self.children[c] if self.branch(g) > 0.3 * self.branch(c)]
             if len(forks) >= 2 and self.bone[c] <= 0.05 * self.branch(c):
                 out.extend(self.branches(c))
-            elif self.branch(c) > 0:
+            elif self.branch(c) > MIN_BRANCH * self.size:
                 out.append(c)
-        return out
+        return sorted(out, key=self.branch, reverse=True)[:MAX_BRANCHES]
 
     def bend(self, a, b, c):
         """Largest angle (degrees) over the frames between the bones a→b and b→c."""
@@ -135,6 +144,15 @@ def _tip(sk, start):
     return sk.path(start)[-1]
 
 
+def _first_step(sk, fork, start):
+    """Where a branch first leaves its fork: a neck rises, whatever hair hangs from the head."""
+    for j in sk.path(start):
+        step = sk.ref[j] - sk.ref[fork]
+        if np.linalg.norm(step) > 0.02 * sk.size:
+            return step
+    return sk.ref[_tip(sk, start)] - sk.ref[fork]
+
+
 def _chest_candidates(sk, torso):
     """Joints along the trunk's longest chain with three or more branches (arms and neck)."""
     return [j for j in sk.path(torso) if len(sk.branches(j)) >= 3]
@@ -165,16 +183,15 @@ def _humanoid_at(sk, p):
                 if np.dot(_unit(tip), up) < -0.5:
                     legs.append(c)
             tops = sk.branches(chest)
-            heads = [c for c in tops if np.dot(_unit(sk.ref[_tip(sk, c)] - sk.ref[chest]), up) > 0.3]
+            heads = [c for c in tops if np.dot(_unit(_first_step(sk, chest, c)), up) > 0.3]
             for la, lb in _pairs(legs):
                 leg_score = _symmetry(sk.branch(la), sk.branch(lb))
                 for aa, ab in _pairs(tops):
                     arm_score = _symmetry(sk.branch(aa), sk.branch(ab))
                     if max(leg_score, arm_score) > MAX_ASYMMETRY:
                         continue
-                    for head in heads:
-                        if head in (aa, ab):
-                            continue
+                    head = max((h for h in heads if h not in (aa, ab)), key=sk.branch, default=None)
+                    if head is not None:
                         leg = (sk.branch(la) + sk.branch(lb)) / 2
                         arm = (sk.branch(aa) + sk.branch(ab)) / 2
                         if not 0.4 < leg / arm < 3.0:
@@ -227,10 +244,6 @@ def find_body(names, parents, positions):
         body["head"] = forks[0] if forks else above[-1]
     elif above:
         body["head"] = above[0]
-    arm_a, arm_b = parts["arms"]
-    leg_a, leg_b = parts["legs"]
-    if np.dot(sk.ref[arm_a] - sk.ref[arm_b], sk.ref[leg_a] - sk.ref[leg_b]) < 0:
-        parts["arms"] = (arm_b, arm_a)  # side a is one side of the body, arm and leg
     sides = {}
     for tag, (a, b) in (("arm", parts["arms"]), ("leg", parts["legs"])):
         base = parts["chest"] if tag == "arm" else parts["pelvis"]
@@ -240,6 +253,9 @@ def find_body(names, parents, positions):
                 raise MappingError(("pelvis",), f"not a humanoid: the {tag} from {sk.names[start]!r} "
                                    "has fewer than three joints")
             sides[tag, side] = limb
+    across = [np.mean(sk.pos[:, sides[tag, "a"][0]] - sk.pos[:, sides[tag, "b"][0]], axis=0) for tag in ("arm", "leg")]
+    if np.dot(*across) < 0:  # side a is one side of the body, arm and leg
+        sides["arm", "a"], sides["arm", "b"] = sides["arm", "b"], sides["arm", "a"]
     for side in "ab":
         shoulder, elbow, hand, _, _ = sides["arm", side]
         hip, knee, foot, toe, _ = sides["leg", side]
@@ -279,10 +295,11 @@ def facing_left(sk, body, up):
         bend = np.mean(sk.pos[:, body[f"knee_{s}"]] - mid, axis=0)
         votes += 0.5 * np.dot(bend, forward) / max(np.linalg.norm(bend), 1e-3 * sk.size)
     head = body.get("head")
-    if head is not None:
-        face = [c for c in sk.children[head] if sk.reach[c] + sk.bone[c] < 0.1 * sk.size]
-        for c in face:
-            votes += 0.2 * np.dot(_unit(np.mean(sk.pos[:, c] - sk.pos[:, head], axis=0)), forward) / len(face)
+    face = [c for c in sk.children[head] if sk.branch(c) < 0.1 * sk.size] if head is not None else []
+    if face:
+        steps = sk.ref[face] - sk.ref[head]
+        steps /= np.maximum(np.linalg.norm(steps, axis=1, keepdims=True), 1e-12)
+        votes += 0.2 * float(np.mean(steps @ forward))
     return float(votes)
 
 

@@ -106,7 +106,8 @@ CONVENTIONS = {
                      "neck": "Neck", "head": "Head", "collar": "{Side}Shoulder", "shoulder": "{Side}Arm",
                      "elbow": "{Side}ForeArm", "wrist": "{Side}Hand"}, [("fingers", "{Side}HandIndex", 3)]),
     "vicon_iq": ({"pelvis": "Root", "spine0": "LowerBack", "spine1": "Spine", "spine2": "Chest", "neck": "Neck",
-                  "head": "Head", "hip": "{Side}UpLeg", "knee": "{Side}Knee", "ankle": "{Side}Ankle",
+                  "head": "Head", "hip": "{Side}UpLeg", "knee": "{Side}Knee",
+                  "ankle": "{Side}Ankle",
                   "toe": "{Side}Toes", "collar": "{Side}Collar", "shoulder": "{Side}UpArm",
                   "elbow": "{Side}LowArm", "wrist": "{Side}Wrist"}, []),
     "kinect_v2": ({"pelvis": "SpineBase", "spine1": "SpineMid", "spine2": "SpineShoulder", "neck": "Neck",
@@ -245,7 +246,9 @@ def add_extras(joints, parent_of, by_role, extras, frames):
             continue
         for side in (SIDES if "{" in extra[1] or kind in ("fingers", "ik") else ("",)):
             tok = SIDE_TOKENS[side] if side else {}
-            role = (lambda r: by_role[f"{r}_{side}"] if f"{r}_{side}" in by_role else by_role[r])
+
+            def role(r, side=side):
+                return by_role.get(f"{r}_{side}") or by_role[r]
             name = extra[1].format(**tok)
             if kind in ("mid", "midleaf"):
                 a, b = role(extra[2]), role(extra[3])
@@ -253,7 +256,8 @@ def add_extras(joints, parent_of, by_role, extras, frames):
                 if kind == "mid":
                     parent_of[b] = name
             elif kind == "leaf":
-                add(name, role(extra[2]), track[role(extra[2])] + np.array(extra[3]) * (-1 if side == "r" else 1, 1, 1))
+                offset = np.array(extra[3]) * (-1 if side == "r" else 1, 1, 1)
+                add(name, role(extra[2]), track[role(extra[2])] + offset)
             elif kind == "copy":
                 add(name, None if not parent_of else next(n for n, p in parent_of.items() if p is None),
                     track[role(extra[2])])
