@@ -101,7 +101,8 @@ def body_point_properties(prefix=""):
     """A bone-name property per body point; empty means 'found automatically'."""
     return {prefix + point: StringProperty(
         name=point.replace("_l", " L").replace("_r", " R").title(),
-        description=f"Bone whose head is the {point.replace('_', ' ')} (empty: found from the bone names)")
+        description=f"Bone whose head is the {point.replace('_', ' ')} "
+                    "(empty: found from the skeleton's shape and the bone names)")
         for point in BODY_POINTS}
 
 

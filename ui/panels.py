@@ -5,16 +5,25 @@ from functools import lru_cache
 from bpy.types import Panel
 
 from ..core.detectors import DETECTORS
-from ..core.skeleton import BODY_POINTS, map_body_points
+from ..core.skeleton import BODY_POINTS, map_rig
 from ..keypose_addon.props import method_param
 from ..keypose_addon.sampling import bone_hierarchy
 from ..operators.keyposes import MAP_PREFIX
 
 
 @lru_cache(maxsize=32)
-def auto_mapping(names, parents):
-    """Body point -> bone as the core finds it without overrides (cached: drawn on every redraw)."""
-    return map_body_points(names, parents, required=())
+def auto_mapping(names, parents, rest):
+    """The core's `BodyMap` of a rig without overrides, from its bone names and rest heads
+    (cached: drawn on every redraw)."""
+    return map_rig(names, parents, rest, required=())
+
+
+def rest_mapping(obj):
+    """`auto_mapping` of an armature: its hierarchy and bone heads at rest (armature space)."""
+    names, parents = bone_hierarchy(obj)
+    bones = obj.data.bones
+    rest = tuple(tuple(round(c, 6) for c in bones[n].head_local) for n in names)
+    return auto_mapping(names, parents, rest)
 
 
 def fill_detect(op, settings, obj):
@@ -82,14 +91,25 @@ def _draw_mapping(layout, obj):
                 emboss=False)
     if not found.show_mapping:
         return
-    auto = auto_mapping(*bone_hierarchy(obj))
+    auto = rest_mapping(obj)
     box = layout.box()
     box.use_property_split = False
     for point in BODY_POINTS:
         row = box.row(align=True)
         split = row.split(factor=0.55, align=True)
         split.prop_search(found.mapping, point, obj.data, "bones")
-        split.label(text=auto.get(point, "—") if not getattr(found.mapping, point) else "(override)")
+        split.label(text=mapping_label(auto, point, getattr(found.mapping, point)))
+    for warning in auto.warnings[:2]:
+        box.label(text=warning, icon='ERROR')
+
+
+def mapping_label(auto, point, override):
+    """What the panel says of a body point: its bone and evidence (name, structure, both)."""
+    if override:
+        return "(override)"
+    if point not in auto.points:
+        return "—"
+    return f"{auto.points[point]} ({auto.evidence[point]})"
 
 
 def _draw_result(layout, found):

@@ -59,7 +59,7 @@ def test_panel_shows_settings_mapping_and_the_last_result(bpy, kp, keypose, synt
     assert {"method", "energy_epsilon", "energy_tau", "target", "hand_l", "foot_r"} <= set(layout.props)
     assert "uniform_interval" not in layout.props  # only the chosen method's parameters
     assert layout.operators == ["keypose.detect", "keypose.clear", "keypose.reduce", "keypose.report"]
-    assert "RightWrist" in layout.labels and "(override)" in layout.labels
+    assert "RightWrist (both)" in layout.labels and "(override)" in layout.labels
     detect = bpy.context.window_manager.operator_properties_last("keypose.detect")
     assert abs(detect.tau - 0.2) < 1e-6 and detect.map_hand_l == "LeftElbow"
 
