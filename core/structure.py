@@ -184,6 +184,8 @@ def _humanoid_at(sk, p):
                     legs.append(c)
             tops = sk.branches(chest)
             heads = [c for c in tops if np.dot(_unit(_first_step(sk, chest, c)), up) > 0.3]
+            longest_leg = max((sk.branch(c) for c in legs), default=0.0)
+            longest_arm = max((sk.branch(c) for c in tops), default=0.0)
             for la, lb in _pairs(legs):
                 leg_score = _symmetry(sk.branch(la), sk.branch(lb))
                 for aa, ab in _pairs(tops):
@@ -196,7 +198,8 @@ def _humanoid_at(sk, p):
                         arm = (sk.branch(aa) + sk.branch(ab)) / 2
                         if not 0.4 < leg / arm < 3.0:
                             continue
-                        score = leg_score + arm_score - 1e-3 * (leg + arm) / sk.size
+                        # the legs and arms are the longest pairs: a skirt or cape is shorter
+                        score = leg_score + arm_score + 2 - leg / longest_leg - arm / longest_arm
                         score += 0.01 * sum(sk.helper[j] for j in (p, la, lb, aa, ab, head, chest))
                         if best is None or score < best[0]:
                             best = (score, dict(pelvis=p, chest=chest, head=head,

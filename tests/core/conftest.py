@@ -25,9 +25,12 @@ def mocap():
 
 
 @pytest.fixture(scope="session")
-def cmu_bvh(mocap):
-    """A real CMU BVH (CGSpeed conversion): renamed into other rigs' conventions by the rig tests."""
+def cmu_clip(mocap):
+    """300 frames of a real CMU BVH (CGSpeed conversion): renamed into other rigs' conventions by
+    the rig tests."""
+    from core.io import read_motion
+
     path = mocap / "cmu_bvh" / "cgspeed_max_131_01.bvh"
     if not path.is_file():
         pytest.fail(f"{path} is missing")
-    return path
+    return read_motion(path).frames(0, 300)

@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 from core.detectors import DETECTORS, detect
-from core.io import read_motion
 from core.motion import Motion
 from core.skeleton import BODY_POINTS, map_motion
 from core.synth import keypose_motion
@@ -48,7 +47,8 @@ CONVENTIONS = {
                       "toe": "{s}Toe", "spine0": "abdomenLower", "spine1": "abdomenUpper", "spine2": "chestUpper",
                       "neck": "neckLower", "head": "head", "collar": "{s}Collar",
                       "shoulder": "{s}ShldrBend", "elbow": "{s}ForearmBend", "wrist": "{s}Hand"},
-                     [("mid", "neckUpper", "neck", "head"), ("mid", "{s}ShldrTwist", "shoulder", "elbow"), ("mid", "{s}ForearmTwist", "elbow", "wrist"),
+                     [("mid", "neckUpper", "neck", "head"), ("mid", "{s}ShldrTwist", "shoulder", "elbow"),
+                      ("mid", "{s}ForearmTwist", "elbow", "wrist"),
                       ("mid", "{s}ThighTwist", "hip", "knee"), ("fingers", "{s}Carpal", 4),
                       ("leaf", "{s}Eye", "head", (0.03, -0.08, 0.06)), ("leaf", "lowerJaw", "head", (0, -0.05, 0))]),
     "mmd": ({"pelvis": "下半身", "spine1": "上半身", "spine2": "上半身2", "neck": "首", "head": "頭",
@@ -71,7 +71,8 @@ CONVENTIONS = {
                 "spine0": "spine_01", "spine1": "spine_02", "spine2": "spine_03", "neck": "neck_01", "head": "head",
                 "collar": "clavicle_{s}", "shoulder": "upperarm_{s}", "elbow": "lowerarm_{s}", "wrist": "hand_{s}"},
                [("root", "root"), ("midleaf", "upperarm_twist_01_{s}", "shoulder", "elbow"),
-                ("midleaf", "lowerarm_twist_01_{s}", "elbow", "wrist"), ("midleaf", "thigh_twist_01_{s}", "hip", "knee"),
+                ("midleaf", "lowerarm_twist_01_{s}", "elbow", "wrist"),
+                ("midleaf", "thigh_twist_01_{s}", "hip", "knee"),
                 ("ik", "ik_foot_root", "ik_foot_{s}", "ankle"), ("ik", "ik_hand_root", "ik_hand_{s}", "wrist"),
                 ("fingers", "index_0{s}", 5)]),
     "rigify": ({"pelvis": "DEF-spine", "hip": "DEF-thigh.{S}", "knee": "DEF-shin.{S}", "ankle": "DEF-foot.{S}",
@@ -131,12 +132,14 @@ CONVENTIONS = {
                            "spine1": "CC_Base_Spine01", "spine2": "CC_Base_Spine02", "neck": "CC_Base_NeckTwist01",
                            "head": "CC_Base_Head", "collar": "CC_Base_{S}_Clavicle", "shoulder": "CC_Base_{S}_Upperarm",
                            "elbow": "CC_Base_{S}_Forearm", "wrist": "CC_Base_{S}_Hand"},
-                          [("root", "CC_Base_BoneRoot"), ("midleaf", "CC_Base_{S}_UpperarmTwist01", "shoulder", "elbow"),
+                          [("root", "CC_Base_BoneRoot"),
+                           ("midleaf", "CC_Base_{S}_UpperarmTwist01", "shoulder", "elbow"),
                            ("fingers", "CC_Base_{S}_Mid", 5), ("leaf", "CC_Base_JawRoot", "head", (0, -0.05, -0.02))]),
     "anonymous": ({}, []),
     "french": ({"pelvis": "Bassin", "spine1": "Colonne", "spine2": "Poitrine", "neck": "Cou", "head": "Tete",
                 "hip": "Cuisse_{fr}", "knee": "Genou_{fr}", "ankle": "Cheville_{fr}", "toe": "Orteil_{fr}",
-                "collar": "Clavicule_{fr}", "shoulder": "Bras_{fr}", "elbow": "Coude_{fr}", "wrist": "Poignet_{fr}"}, []),
+                "collar": "Clavicule_{fr}", "shoulder": "Bras_{fr}", "elbow": "Coude_{fr}",
+                "wrist": "Poignet_{fr}"}, []),
     "spanish": ({"pelvis": "Pelvis", "spine1": "Columna", "spine2": "Pecho", "neck": "Cuello", "head": "Cabeza",
                  "hip": "Muslo_{es}", "knee": "Rodilla_{es}", "ankle": "Tobillo_{es}", "toe": "Dedos_{es}",
                  "shoulder": "Brazo_{es}", "elbow": "Codo_{es}", "wrist": "Muneca_{es}"}, []),
@@ -290,11 +293,6 @@ def topological(names, parent_of):
 
 
 @pytest.fixture(scope="module")
-def cmu(cmu_bvh):
-    return read_motion(cmu_bvh).frames(0, 300)
-
-
-@pytest.fixture(scope="module")
 def performer():
     return keypose_motion(seed=2, n_keyposes=3)[0]
 
@@ -306,34 +304,35 @@ def same_track(motion, a, b):
 def check_points(motion, truth):
     """Every point on the joint of its role; spine and chest on the trunk below the neck."""
     found = map_motion(motion, required=())
-    spine, j = [truth["pelvis"]], motion.parents[truth["neck"]]
+    spine, j = [], motion.parents[truth["neck"]]
     while j >= 0 and j != truth["pelvis"]:
         spine.append(j)
         j = motion.parents[j]
+    spine = [truth["pelvis"]] + spine[::-1]  # pelvis up to below the neck
     for point, j in truth.items():
         got = motion.index(found.points[point])
         assert same_track(motion, got, j), (f"{motion.source}: {point} on {found.points[point]!r}, "
                                             f"not {motion.names[j]!r}")
     assert set(found.points) - set(truth) <= {"spine", "chest"}, f"{motion.source}: extra points"
     trunk = [motion.index(found.points[p]) for p in ("spine", "chest")]
-    assert all(any(same_track(motion, t, s) for s in spine) for t in trunk), \
-        f"{motion.source}: spine/chest {[found.points[p] for p in ('spine', 'chest')]} off the spine"
+    on = [next((k for k, s in enumerate(spine) if same_track(motion, t, s)), None) for t in trunk]
+    assert None not in on, f"{motion.source}: spine/chest {[found.points[p] for p in ('spine', 'chest')]} off the spine"
+    assert on[0] <= on[1], f"{motion.source}: the spine point is above the chest point"
     assert not any("names say" in w for w in found.warnings), found.warnings
     return found
 
 
 @pytest.mark.parametrize("rest", ["T", "A"])
 @pytest.mark.parametrize("convention", sorted(CONVENTIONS))
-def test_every_convention_maps_every_point_to_its_joint(cmu, performer, convention, rest):
-    for motion, base in ((cmu, CMU), (performer, SYNTH)):
+def test_every_convention_maps_every_point_to_its_joint(cmu_clip, performer, convention, rest):
+    for motion, base in ((cmu_clip, CMU), (performer, SYNTH)):
         renamed, truth = build(motion, base, convention, rest)
         check_points(renamed, truth)
 
 
-@pytest.mark.parametrize("convention", ["mixamo", "daz_genesis8", "mmd", "unreal", "rigify", "anonymous",
-                                        "poser", "kinect_v2"])
-def test_every_method_finds_the_same_key_poses_as_with_the_true_joints(cmu, convention):
-    renamed, truth = build(cmu, CMU, convention)
+@pytest.mark.parametrize("convention", sorted(CONVENTIONS))
+def test_every_method_finds_the_same_key_poses_as_with_the_true_joints(cmu_clip, convention):
+    renamed, truth = build(cmu_clip.frames(0, 150), CMU, convention)
     truth_map = {p: renamed.names[j] for p, j in truth.items()}
     for method in DETECTORS:
         auto = detect(renamed, method)

@@ -7,21 +7,10 @@ import pytest
 from core.detectors import DETECTORS, detect
 from core.detectors.gong import pose_energy
 from core.errors import MappingError
-from core.io import read_motion
 from core.motion import Motion
 from core.rotations import euler_matrix
 from core.skeleton import map_body_points, map_motion, map_rig
 from core.synth import keypose_motion, keypose_rig
-
-
-@pytest.fixture(scope="module")
-def cmu(cmu_bvh):
-    return read_motion(cmu_bvh).frames(0, 240)
-
-
-@pytest.fixture(scope="module")
-def performer():
-    return keypose_motion(seed=5, n_keyposes=3)[0]
 
 
 def anonymous(motion, positions=None, drop=()):
@@ -42,26 +31,26 @@ def named(motion, found):
     return {p: motion.names[int(b.split(".")[1])] for p, b in found.points.items()}
 
 
-def test_unit_up_axis_and_rotation_do_not_change_the_joints(cmu):
-    expected = map_body_points(cmu.names, cmu.parents)
+def test_unit_up_axis_and_rotation_do_not_change_the_joints(cmu_clip):
+    expected = map_body_points(cmu_clip.names, cmu_clip.parents)
     expected.pop("spine"), expected.pop("chest")
     y_up = euler_matrix(np.radians([[-90.0, 0, 0]]), "XYZ")[0]
     tilted = euler_matrix(np.radians([[30.0, 70, -120]]), "XYZ")[0]
     for scale, turn in ((100.0, np.eye(3)), (1 / 0.0254, y_up), (1.0, tilted), (0.01, tilted @ y_up)):
-        found = named(cmu, map_motion(anonymous(cmu, scale * cmu.positions @ turn.T)))
+        found = named(cmu_clip, map_motion(anonymous(cmu_clip, scale * cmu_clip.positions @ turn.T)))
         assert {p: found[p] for p in expected} == expected, (scale, turn)
 
 
-def test_names_give_the_sides_of_a_mirrored_rig(cmu):
-    mirrored = Motion(cmu.positions * (-1, 1, 1), cmu.names, cmu.parents, cmu.fps)
+def test_names_give_the_sides_of_a_mirrored_rig(cmu_clip):
+    mirrored = Motion(cmu_clip.positions * (-1, 1, 1), cmu_clip.names, cmu_clip.parents, cmu_clip.fps)
     found = map_motion(mirrored)
     assert found.points["hip_l"] == "LeftHip" and found.points["hand_r"] == "RightWrist"
     assert found.evidence["hip_l"] == "both"
 
 
-def test_facing_gives_the_sides_where_names_do_not(cmu):
-    found = map_motion(anonymous(cmu))
-    assert named(cmu, found)["knee_l"] == "LeftKnee" and named(cmu, found)["elbow_r"] == "RightElbow"
+def test_facing_gives_the_sides_where_names_do_not(cmu_clip):
+    found = map_motion(anonymous(cmu_clip))
+    assert named(cmu_clip, found)["knee_l"] == "LeftKnee" and named(cmu_clip, found)["elbow_r"] == "RightElbow"
     assert found.evidence["knee_l"] == "structure" and not found.warnings
 
 
@@ -76,7 +65,8 @@ def test_a_rest_pose_alone_maps_a_t_pose_rig():
         assert original[point] == name, point
 
 
-def test_the_shape_wins_over_names_that_contradict_it_with_a_warning(performer):
+def test_the_shape_wins_over_names_that_contradict_it_with_a_warning():
+    performer = keypose_motion(seed=5, n_keyposes=3)[0]
     swap = {"LeftKnee": "LeftAnkle", "LeftAnkle": "LeftKnee"}
     names = [swap.get(n, n) for n in performer.names]
     found = map_motion(Motion(performer.positions, names, performer.parents, performer.fps))
@@ -85,7 +75,27 @@ def test_the_shape_wins_over_names_that_contradict_it_with_a_warning(performer):
     assert any("knee_l" in w and "shape is used" in w for w in found.warnings)
 
 
-def test_overrides_win_over_shape_and_names(performer):
+def test_a_skirt_below_the_pelvis_is_no_pair_of_legs(cmu_clip):
+    # two cloth chains that bend like the left leg at 0.8 of its size, exactly symmetric (the
+    # real legs are not quite): only their length tells them from the legs
+    names, parents = list(cmu_clip.names), list(cmu_clip.parents)
+    tracks = list(np.moveaxis(cmu_clip.positions, 1, 0))
+    hips = names.index("Hips")
+    for side in (1, -1):
+        parent = hips
+        for joint in ("LeftHip", "LeftKnee", "LeftAnkle", "LeftToe"):
+            offset = 0.8 * (tracks[names.index(joint)] - tracks[hips])
+            parents.append(parent)
+            tracks.append(tracks[hips] + offset * (side, 1, 1) + (0, 0.05, 0))
+            names.append(f"cloth{side}_{joint}")
+            parent = len(names) - 1
+    found = map_motion(anonymous(Motion(np.stack(tracks, axis=1), names, parents, cmu_clip.fps)))
+    skirt = Motion(np.stack(tracks, axis=1), names, parents, cmu_clip.fps)
+    assert named(skirt, found)["knee_l"] == "LeftKnee" and named(skirt, found)["foot_r"] == "RightAnkle"
+
+
+def test_overrides_win_over_shape_and_names():
+    performer = keypose_motion(seed=5, n_keyposes=3)[0]
     found = map_motion(performer, overrides={"hand_l": "LeftElbow"})
     assert found.points["hand_l"] == "LeftElbow" and found.evidence["hand_l"] == "override"
 
@@ -100,8 +110,8 @@ def test_a_limb_point_must_lie_below_the_point_above_it():
 @pytest.mark.parametrize("missing", [("LeftToe", "RightToe"), ("Neck",),
                                      ("LeftCollar", "RightCollar", "lhand", "rhand", "LFingers", "RFingers",
                                       "LThumb", "RThumb")])
-def test_every_method_runs_on_a_rig_without_some_bones(cmu, missing):
-    rig = anonymous(cmu, drop=missing)
+def test_every_method_runs_on_a_rig_without_some_bones(cmu_clip, missing):
+    rig = anonymous(cmu_clip, drop=missing)
     found = map_motion(rig, required=())
     lacking = {"LeftToe": "toe_l", "RightToe": "toe_r", "Neck": "neck"}
     assert not any(lacking.get(m) in found.points for m in missing)
@@ -113,17 +123,17 @@ def test_every_method_runs_on_a_rig_without_some_bones(cmu, missing):
             assert any(needs[0] in w for w in keyposes.warnings), (method, keyposes.warnings)
 
 
-def test_gong_without_toes_leaves_out_the_foot_bones_and_says_so(cmu):
-    toeless = anonymous(cmu, drop=("LeftToe", "RightToe"))
+def test_gong_without_toes_leaves_out_the_foot_bones_and_says_so(cmu_clip):
+    toeless = anonymous(cmu_clip, drop=("LeftToe", "RightToe"))
     keyposes = detect(toeless, "gong")
     assert any("toe_l" in w for w in keyposes.warnings) and keyposes.frames.size
     assert "toe_l" not in keyposes.body_points
     # its energy is the full rig's without the two foot bones, and not the full rig's
-    full = map_body_points(cmu.names, cmu.parents)
+    full = map_body_points(cmu_clip.names, cmu_clip.parents)
     without = {p: b for p, b in full.items() if not p.startswith("toe")}
     found = map_motion(toeless, required=()).points
-    assert np.allclose(pose_energy(toeless, found), pose_energy(cmu, without))
-    assert not np.allclose(pose_energy(cmu, full), pose_energy(cmu, without))
+    assert np.allclose(pose_energy(toeless, found), pose_energy(cmu_clip, without))
+    assert not np.allclose(pose_energy(cmu_clip, full), pose_energy(cmu_clip, without))
 
 
 def chain_rig(points, parents):
