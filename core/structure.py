@@ -11,6 +11,7 @@ lengths or an angle, so the unit, the up axis and the rest pose (T, A, relaxed) 
 Left and right come from the facing direction: toes, knees and face bones point forwards.
 """
 
+import math
 import re
 
 import numpy as np
@@ -38,6 +39,7 @@ class Skeleton:
         pos = np.asarray(positions, dtype=np.float64)
         self.pos = pos[None] if pos.ndim == 2 else pos
         self.ref = self.pos[0]
+        self.points = self.ref.tolist()
         n = len(self.parents)
         self.children = [[] for _ in range(n)]
         for j, p in enumerate(self.parents):
@@ -46,18 +48,24 @@ class Skeleton:
         up = np.array([max(p, 0) for p in self.parents], dtype=np.int64)
         bone = np.median(np.linalg.norm(self.pos - self.pos[:, up], axis=2), axis=0) if n else np.zeros(0)
         self.bone = bone = np.where(np.asarray(self.parents) >= 0, bone, 0.0)
-        reach, main = np.zeros(n), [-1] * n  # longest path down from each joint, its first child
+        length, reach, main = bone.tolist(), [0.0] * n, [-1] * n  # longest path down, its first child
         for j in range(n - 1, -1, -1):
             for c in self.children[j]:
-                if bone[c] + reach[c] > reach[j] or main[j] < 0:
-                    reach[j], main[j] = max(reach[j], bone[c] + reach[c]), c
-        self.reach, self.main = reach, main
-        self.size = float(reach.max()) if n else 0.0
+                if length[c] + reach[c] > reach[j] or main[j] < 0:
+                    reach[j], main[j] = max(reach[j], length[c] + reach[c]), c
+        self.reach, self.main = np.array(reach), main
+        self.size = max(reach, default=0.0)
         self.helper = [bool(HELPER.search(name)) for name in self.names]
         self._branches = {}
+        self.total = [a + b for a, b in zip(length, reach)]
+
+    def dist(self, a, b):
+        """Distance between joints `a` and `b` in the reference pose."""
+        return math.dist(self.points[a], self.points[b])
 
     def branch(self, c):
-        return self.bone[c] + self.reach[c]
+        """Length of the longest chain through joint `c`'s bone and below it."""
+        return self.total[c]
 
     def path(self, start):
         """The joints from `start` down the longest chain to a leaf."""
@@ -75,9 +83,10 @@ class Skeleton:
 
     def _find_branches(self, j):
         out = []
+        total = self.total
         for c in self.children[j]:
-            forks = [g for g in self.children[c] if self.branch(g) > 0.3 * self.branch(c)]
-            if len(forks) >= 2 and self.bone[c] <= 0.05 * self.branch(c):
+            forks = sum(1 for g in self.children[c] if total[g] > 0.3 * total[c])
+            if forks >= 2 and self.bone[c] <= 0.05 * total[c]:
                 out.extend(self.branches(c))
             elif self.branch(c) > MIN_BRANCH * self.size:
                 out.append(c)
@@ -102,7 +111,7 @@ def limb_joints(sk, base, start, shape):
     path = sk.path(start)
     kept, last = [], base
     for j in path:
-        if np.linalg.norm(sk.ref[j] - sk.ref[last]) > COINCIDENT * sk.size:
+        if sk.dist(j, last) > COINCIDENT * sk.size:
             kept.append(j)
             last = j
     if len(sk.pos) > 1:
@@ -110,8 +119,7 @@ def limb_joints(sk, base, start, shape):
                 or sk.bend(kept[i - 1], j, kept[i + 1]) > STRAIGHT_DEG]
     if len(kept) < 3:
         return None
-    along = np.concatenate([[np.linalg.norm(sk.ref[kept[0]] - sk.ref[base])],
-                            np.linalg.norm(np.diff(sk.ref[kept], axis=0), axis=1)]).cumsum()
+    along = np.cumsum([sk.dist(kept[0], base)] + [sk.dist(a, b) for a, b in zip(kept, kept[1:])])
     total = along[-1]
     best = None
     for i in range(min(3, len(kept) - 2)):
@@ -147,9 +155,8 @@ def _tip(sk, start):
 def _first_step(sk, fork, start):
     """Where a branch first leaves its fork: a neck rises, whatever hair hangs from the head."""
     for j in sk.path(start):
-        step = sk.ref[j] - sk.ref[fork]
-        if np.linalg.norm(step) > 0.02 * sk.size:
-            return step
+        if sk.dist(j, fork) > 0.02 * sk.size:
+            return sk.ref[j] - sk.ref[fork]
     return sk.ref[_tip(sk, start)] - sk.ref[fork]
 
 
@@ -237,10 +244,10 @@ def find_body(names, parents, positions):
     parts = best[1]
     body = {"pelvis": parts["pelvis"], "chest": parts["chest"]}
     trunk = _between(sk, parts["pelvis"], parts["chest"])
-    moved = [j for j in trunk if np.linalg.norm(sk.ref[j] - sk.ref[parts["pelvis"]]) > COINCIDENT * sk.size]
+    moved = [j for j in trunk if sk.dist(j, parts["pelvis"]) > COINCIDENT * sk.size]
     body["spine"] = moved[0] if moved else parts["chest"]
     above = [j for j in sk.path(parts["head"])
-             if np.linalg.norm(sk.ref[j] - sk.ref[parts["chest"]]) > COINCIDENT * sk.size]
+             if sk.dist(j, parts["chest"]) > COINCIDENT * sk.size]
     forks = [j for j in above[1:] if len(sk.children[j]) >= 2]
     if len(above) >= 2:
         body["neck"] = above[0]
