@@ -3,7 +3,7 @@
 The rig is `core.synth.keypose_motion`'s performer (19 joints) dressed as a game or film rig:
 five three-joint fingers per hand, twist bones in every limb segment, IK bones on a root on
 the floor, hair chains and face bones on the head, helper bones on the trunk, and bones named
-`Bone.NNN` so that no name helps. The mapping reads the shape from 16 frames of the motion, as
+`Bone.NNN` so that no name helps. The mapping reads the shape from `SHAPE_FRAMES` frames of the motion, as
 the detectors do (`skeleton.map_motion`). Prints the median of `--runs` runs and exits 1 if it
 misses the target or maps a point to the wrong joint.
 
@@ -20,7 +20,7 @@ import numpy as np
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
 from core.motion import Motion  # noqa: E402
-from core.skeleton import map_motion  # noqa: E402
+from core.skeleton import SHAPE_FRAMES, map_motion  # noqa: E402
 from core.synth import keypose_motion  # noqa: E402
 
 TARGET_MS = 50.0
@@ -102,7 +102,7 @@ def main():
             got = original.get(motion.index(found.points[p])) if p in found.points else None
             if got != want:
                 wrong.append(f"{p}: {got} (want {want})")
-    print(f"mapping a {motion.n_joints}-bone rig ({motion.n_frames} frames, shape from 16): "
+    print(f"mapping a {motion.n_joints}-bone rig ({motion.n_frames} frames, shape from {SHAPE_FRAMES}): "
           f"median {ms:.1f} ms over {args.runs} runs (target {TARGET_MS:.0f} ms)")
     if wrong:
         print("wrong joints: " + "; ".join(wrong))

@@ -19,10 +19,12 @@ import numpy as np
 from .errors import MappingError
 
 COINCIDENT = 1e-3  # of the body size: joints this close are one joint (zero-length bones)
-STRAIGHT_DEG = 3.0  # a joint that never bends more than this is inside a bone (a twist bone)
-# (upper / lower segment ratio, most collar or hip offset, most hand or foot) in lower+upper
-ARM = (1.27, 0.65, 0.55)
-LEG = (1.0, 0.35, 0.45)
+STRAIGHT_DEG = 1.0  # a joint that never bends more than this is inside a bone (a twist bone)
+# upper / lower segment ratio, then in upper+lower: most collar or hip offset, most hand or
+# foot, least width between the two shoulder or hip joints
+ARM = (1.27, 0.65, 0.55, 0.35)
+LEG = (1.0, 0.35, 0.45, 0.1)
+CANDIDATES = 8  # joint choices per limb tried in pairs
 MIN_BRANCH = 0.05  # of the body size: shorter branches are fingers, toes, face or helper bones
 MAX_BRANCHES = 6  # longest branches of a fork tried as limbs (legs and trunk, arms and head)
 MAX_ASYMMETRY = 0.25  # |log| of the length ratio of the two arms or the two legs
@@ -56,7 +58,7 @@ class Skeleton:
         self.reach, self.main = np.array(reach), main
         self.size = max(reach, default=0.0)
         self.helper = [bool(HELPER.search(name)) for name in self.names]
-        self._branches = {}
+        self._branches, self._bends = {}, {}
         self.total = [a + b for a, b in zip(length, reach)]
 
     def dist(self, a, b):
@@ -94,6 +96,11 @@ class Skeleton:
 
     def bend(self, a, b, c):
         """Largest angle (degrees) over the frames between the bones a→b and b→c."""
+        if (a, b, c) not in self._bends:
+            self._bends[a, b, c] = self._bend(a, b, c)
+        return self._bends[a, b, c]
+
+    def _bend(self, a, b, c):
         u, v = self.pos[:, b] - self.pos[:, a], self.pos[:, c] - self.pos[:, b]
         cos = np.einsum("fi,fi->f", u, v) / np.maximum(
             np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1), 1e-12)
@@ -101,27 +108,26 @@ class Skeleton:
 
 
 def limb_joints(sk, base, start, shape):
-    """(root, middle, end, next, score) of a limb leaving joint `base` through child `start`.
+    """Candidates (score, root, middle, end, next, length) for a limb leaving joint `base`
+    through child `start`, best first.
 
     The chain is the longest path; joints on top of their parent and, with several frames,
     joints that never bend (twist bones) are skipped. Of the remaining joints, the three whose
-    two segments have the limb's proportions, with little before and after them, are chosen.
+    two segments have the limb's proportions, with little before and after them, score best;
+    a hand or foot that ends the chain or forks (fingers) scores better.
     """
-    ratio, most_before, most_after = shape
+    ratio, most_before, most_after = shape[:3]
     path = sk.path(start)
     kept, last = [], base
     for j in path:
         if sk.dist(j, last) > COINCIDENT * sk.size:
             kept.append(j)
             last = j
-    if len(sk.pos) > 1:
-        kept = [j for i, j in enumerate(kept) if i in (0, len(kept) - 1)
-                or sk.bend(kept[i - 1], j, kept[i + 1]) > STRAIGHT_DEG]
-    if len(kept) < 3:
-        return None
-    along = np.cumsum([sk.dist(kept[0], base)] + [sk.dist(a, b) for a, b in zip(kept, kept[1:])])
-    total = along[-1]
-    best = None
+    if len(sk.pos) > 1:  # a fork, or the joint before a last bone, is a joint even held still
+        kept = [j for i, j in enumerate(kept) if i in (0, len(kept) - 1) or len(sk.children[j]) > 1
+                or not sk.children[sk.main[j]] or sk.bend(kept[i - 1], j, kept[i + 1]) > STRAIGHT_DEG]
+    along = np.cumsum([sk.dist(kept[0], base)] + [sk.dist(a, b) for a, b in zip(kept, kept[1:])]) if kept else []
+    found = []
     for i in range(min(3, len(kept) - 2)):
         for k in range(i + 1, len(kept) - 1):
             for m in range(k + 1, len(kept)):
@@ -131,16 +137,31 @@ def limb_joints(sk, base, start, shape):
                 length = upper + lower
                 score = abs(np.log(upper / lower / ratio))
                 score += 2 * max(0.0, along[i] / length - most_before)
-                score += 2 * max(0.0, (total - along[m]) / length - most_after)
+                score += 2 * max(0.0, (along[-1] - along[m]) / length - most_after)
                 if len(sk.pos) > 1:
                     score -= 0.002 * min(sk.bend(kept[i], kept[k], kept[m]), 60.0)
-                forks = [c for c in sk.children[kept[m]] if sk.reach[c] > 0]
-                if len(forks) >= 2 or not sk.children[kept[m]]:
-                    score -= 0.05  # a hand ends where fingers fork, or the chain stops
-                if best is None or score < best[4]:
-                    nxt = kept[m + 1] if m + 1 < len(kept) else None
-                    best = (kept[i], kept[k], kept[m], nxt, score)
-    return best
+                if len(sk.children[kept[m]]) != 1:
+                    score -= 0.1  # a hand ends where fingers fork, or the chain stops
+                nxt = kept[m + 1] if m + 1 < len(kept) else None
+                found.append((score, kept[i], kept[k], kept[m], nxt, length))
+    return sorted(found)[:CANDIDATES]
+
+
+def limb_pair(sk, a, b, shape):
+    """The best (left-or-right, other) candidates of two limbs: as long as each other, and as far
+    apart at their roots as a body is wide (a collar or hip bone starts near the middle, the
+    shoulder or hip joint does not)."""
+    best = None
+    roots = sorted({c[1] for c in a}), sorted({c[1] for c in b})
+    gaps = np.linalg.norm(sk.pos[:, roots[0]][:, :, None] - sk.pos[:, roots[1]][:, None], axis=3).mean(axis=0)
+    for ca in a:
+        for cb in b:
+            width = gaps[roots[0].index(ca[1]), roots[1].index(cb[1])]
+            narrow = max(0.0, 1 - width / ((ca[5] + cb[5]) / 2) / shape[3])
+            score = ca[0] + cb[0] + 2 * narrow + 2 * _symmetry(ca[5], cb[5])
+            if best is None or score < best[0]:
+                best = (score, ca[1:5], cb[1:5])
+    return best[1], best[2]
 
 
 def _unit(v):
@@ -257,18 +278,19 @@ def find_body(names, parents, positions):
     sides = {}
     for tag, (a, b) in (("arm", parts["arms"]), ("leg", parts["legs"])):
         base = parts["chest"] if tag == "arm" else parts["pelvis"]
-        for side, start in (("a", a), ("b", b)):
-            limb = limb_joints(sk, base, start, ARM if tag == "arm" else LEG)
-            if limb is None:
+        shape = ARM if tag == "arm" else LEG
+        limbs = [limb_joints(sk, base, start, shape) for start in (a, b)]
+        for start, limb in zip((a, b), limbs):
+            if not limb:
                 raise MappingError(("pelvis",), f"not a humanoid: the {tag} from {sk.names[start]!r} "
                                    "has fewer than three joints")
-            sides[tag, side] = limb
+        sides[tag, "a"], sides[tag, "b"] = limb_pair(sk, *limbs, shape)
     across = [np.mean(sk.pos[:, sides[tag, "a"][0]] - sk.pos[:, sides[tag, "b"][0]], axis=0) for tag in ("arm", "leg")]
     if np.dot(*across) < 0:  # side a is one side of the body, arm and leg
         sides["arm", "a"], sides["arm", "b"] = sides["arm", "b"], sides["arm", "a"]
     for side in "ab":
-        shoulder, elbow, hand, _, _ = sides["arm", side]
-        hip, knee, foot, toe, _ = sides["leg", side]
+        shoulder, elbow, hand, _ = sides["arm", side]
+        hip, knee, foot, toe = sides["leg", side]
         body.update({f"shoulder_{side}": shoulder, f"elbow_{side}": elbow, f"hand_{side}": hand,
                      f"hip_{side}": hip, f"knee_{side}": knee, f"foot_{side}": foot})
         if toe is not None:
@@ -366,7 +388,7 @@ def combine(names, parents, positions, by_name, sides):
             continue
         if n is None:
             chosen[point], evidence[point] = s, "structure"
-        elif same(s, n):
+        elif same(s, n) or not centre and _near(sk, shaped, point, s, n):
             chosen[point], evidence[point] = n, "both"
         elif centre and n in trunk:
             chosen[point], evidence[point] = n, "name"
@@ -376,6 +398,22 @@ def combine(names, parents, positions, by_name, sides):
                     warnings.append(f"{point}: the names say {names[n]!r}, the skeleton's shape says "
                                 f"{names[s]!r}; the shape is used")
     return chosen, evidence, warnings
+
+
+NEAR = 0.2  # of a limb's length: a named joint this close along the chain is the same point
+
+
+def _near(sk, shaped, point, s, n):
+    """Whether the name's joint `n` is one short bone from the shape's `s` on the same chain
+    (a wrist bone and a hand bone): too close for the shape to tell, so the name decides."""
+    if not (_below(sk, s, n) or _below(sk, n, s)):
+        return False
+    side = point[-1]
+    ends = ("shoulder", "elbow", "hand") if point[:-2] in ("shoulder", "elbow", "hand") else ("hip", "knee", "foot")
+    joints = [shaped.get(f"{e}_{side}") for e in ends]
+    if None in joints:
+        return False
+    return sk.dist(s, n) <= NEAR * (sk.dist(joints[0], joints[1]) + sk.dist(joints[1], joints[2]))
 
 
 def _below(sk, joint, ancestor):
