@@ -14,7 +14,7 @@ from functools import lru_cache
 import numpy as np
 
 from .errors import MappingError
-from .structure import combine
+from .structure_names import combine
 
 CENTRE_POINTS = ("pelvis", "spine", "chest", "neck", "head")
 LIMB_POINTS = ("shoulder", "elbow", "hand", "hip", "knee", "foot", "toe")

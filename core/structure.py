@@ -8,7 +8,7 @@ the best. Inside a limb, the joints are told apart by proportions (upper arm abo
 thigh about one shin, collar, hand and foot short) and, where several frames are given, by
 where the chain bends: twist bones never bend, knees and elbows do. Everything is a ratio of
 lengths or an angle, so the unit, the up axis and the rest pose (T, A, relaxed) do not matter.
-Left and right come from the facing direction: toes, knees and face bones point forwards.
+Which side is the left, and what the names add, is `structure_names`' business.
 """
 
 import math
@@ -164,7 +164,7 @@ def limb_pair(sk, a, b, shape):
     return best[1], best[2]
 
 
-def _unit(v):
+def unit(v):
     n = np.linalg.norm(v)
     return v / n if n > 0 else v
 
@@ -200,7 +200,7 @@ def _humanoid_at(sk, p):
     roots = sk.branches(p)
     for torso in roots:
         for chest in _chest_candidates(sk, torso):
-            up = _unit(sk.ref[chest] - sk.ref[p])
+            up = unit(sk.ref[chest] - sk.ref[p])
             if not np.any(up):
                 continue
             legs = []
@@ -208,10 +208,10 @@ def _humanoid_at(sk, p):
                 if c == torso:
                     continue
                 tip = sk.ref[_tip(sk, c)] - sk.ref[p]
-                if np.dot(_unit(tip), up) < -0.5:
+                if np.dot(unit(tip), up) < -0.5:
                     legs.append(c)
             tops = sk.branches(chest)
-            heads = [c for c in tops if np.dot(_unit(_first_step(sk, chest, c)), up) > 0.3]
+            heads = [c for c in tops if np.dot(unit(_first_step(sk, chest, c)), up) > 0.3]
             longest_leg = max((sk.branch(c) for c in legs), default=0.0)
             longest_arm = max((sk.branch(c) for c in tops), default=0.0)
             for la, lb in _pairs(legs):
@@ -248,7 +248,7 @@ def find_body(names, parents, positions):
     """{body point: joint index} of a humanoid from its shape, or MappingError saying what it is.
 
     `positions` is (J, 3) for a rest pose or (F, J, 3) for sampled frames (the first is the
-    reference pose). Sides are given as 'a'/'b' pairs, resolved by `orient`.
+    reference pose). Sides are "a" and "b"; `structure_names.combine` tells which is the left.
     """
     sk = Skeleton(names, parents, positions)
     if len(sk.names) < 5 or sk.size <= 0:
@@ -264,7 +264,7 @@ def find_body(names, parents, positions):
                            "below a pelvis and two arms and a head above it")
     parts = best[1]
     body = {"pelvis": parts["pelvis"], "chest": parts["chest"]}
-    trunk = _between(sk, parts["pelvis"], parts["chest"])
+    trunk = between(sk, parts["pelvis"], parts["chest"])
     moved = [j for j in trunk if sk.dist(j, parts["pelvis"]) > COINCIDENT * sk.size]
     body["spine"] = moved[0] if moved else parts["chest"]
     above = [j for j in sk.path(parts["head"])
@@ -298,7 +298,7 @@ def find_body(names, parents, positions):
     return body, sk, parts["up"]
 
 
-def _between(sk, top, joint):
+def between(sk, top, joint):
     """Joints strictly between `top` and its descendant `joint`, top down."""
     out = []
     j = sk.parents[joint]
@@ -306,119 +306,3 @@ def _between(sk, top, joint):
         out.append(j)
         j = sk.parents[j]
     return out[::-1]
-
-
-def facing_left(sk, body, up):
-    """How sure (> 0) that side 'a' is the character's left, from what points forwards.
-
-    With left = hip_a - hip_b, forward is left × up. Toes point forwards from the feet, knees
-    bend forwards from the hip–foot line, and face bones (eyes, jaw) lie in front of the head.
-    """
-    left = _unit(np.mean(sk.pos[:, body["hip_a"]] - sk.pos[:, body["hip_b"]], axis=0)
-                 + np.mean(sk.pos[:, body["shoulder_a"]] - sk.pos[:, body["shoulder_b"]], axis=0))
-    forward = np.array([left[1] * up[2] - left[2] * up[1], left[2] * up[0] - left[0] * up[2],
-                        left[0] * up[1] - left[1] * up[0]])
-    votes = 0.0
-    for s in "ab":
-        foot = sk.pos[:, body[f"foot_{s}"]]
-        if f"toe_{s}" in body:
-            votes += np.dot(_unit(np.mean(sk.pos[:, body[f"toe_{s}"]] - foot, axis=0)), forward)
-        mid = (sk.pos[:, body[f"hip_{s}"]] + foot) / 2
-        bend = np.mean(sk.pos[:, body[f"knee_{s}"]] - mid, axis=0)
-        votes += 0.5 * np.dot(bend, forward) / max(np.linalg.norm(bend), 1e-3 * sk.size)
-    head = body.get("head")
-    face = [c for c in sk.children[head] if sk.branch(c) < 0.1 * sk.size] if head is not None else []
-    if face:
-        steps = sk.ref[face] - sk.ref[head]
-        steps /= np.maximum(np.linalg.norm(steps, axis=1, keepdims=True), 1e-12)
-        votes += 0.2 * float(np.mean(steps @ forward))
-    return float(votes)
-
-
-LIMB_KINDS = ("shoulder", "elbow", "hand", "hip", "knee", "foot", "toe")
-
-
-def combine(names, parents, positions, by_name, sides):
-    """Shape and names together: ({point: joint}, {point: evidence}, warnings).
-
-    `by_name` is the names' own mapping ({point: joint}), `sides` each joint's side as its
-    name says ('l', 'r' or ''). Names decide which side is the left where they say it, else
-    the facing direction does. A limb point where names
-    and shape disagree takes the shape's joint, with a warning; a centre point takes the
-    name's joint if it lies on the trunk (the names know a rig's own idea of spine and chest).
-    """
-    body, sk, up = find_body(names, parents, positions)
-    warnings = []
-
-    def same(i, j):
-        return i == j or bool(np.all(np.linalg.norm(sk.pos[:, i] - sk.pos[:, j], axis=1)
-                                     <= COINCIDENT * sk.size))
-
-    votes = 0
-    for kind in LIMB_KINDS:
-        for side, sign in (("a", 1), ("b", -1)):
-            j = body.get(f"{kind}_{side}")
-            if j is None:
-                continue
-            votes += sign * ((sides[j] == "l") - (sides[j] == "r"))
-    if votes:
-        a_is_left = votes > 0
-    else:
-        facing = facing_left(sk, body, up)
-        a_is_left = facing >= 0
-        if abs(facing) < 0.2:
-            warnings.append("left and right could not be told apart (no toes, knees or face point "
-                            "forwards, no side in the names); check the sides or set them by hand")
-    rename = {"a": "l", "b": "r"} if a_is_left else {"a": "r", "b": "l"}
-    shaped = {}
-    for point, j in body.items():
-        kind, _, side = point.partition("_")
-        shaped[f"{kind}_{rename[side]}" if side else point] = j
-    top = body.get("head", body["chest"])
-    trunk = {body["pelvis"], top} | set(_between(sk, body["pelvis"], top)) | set(sk.path(top))
-    chosen, evidence = {}, {}
-    for point in set(shaped) | set(by_name):
-        s, n = shaped.get(point), by_name.get(point)
-        centre = "_" not in point
-        if s is None:
-            below = n is not None and (n in trunk if centre else _below(sk, n, shaped.get(
-                f"foot_{point[-1]}" if point.startswith("toe") else point, -1)))
-            if below:
-                chosen[point], evidence[point] = n, "name"
-            continue
-        if n is None:
-            chosen[point], evidence[point] = s, "structure"
-        elif same(s, n) or not centre and _near(sk, shaped, point, s, n):
-            chosen[point], evidence[point] = n, "both"
-        elif centre and n in trunk:
-            chosen[point], evidence[point] = n, "name"
-        else:
-            chosen[point], evidence[point] = s, "structure"
-            if not (centre and _below(sk, s, n)):  # a root above the pelvis is no contradiction
-                    warnings.append(f"{point}: the names say {names[n]!r}, the skeleton's shape says "
-                                f"{names[s]!r}; the shape is used")
-    return chosen, evidence, warnings
-
-
-NEAR = 0.2  # of a limb's length: a named joint this close along the chain is the same point
-
-
-def _near(sk, shaped, point, s, n):
-    """Whether the name's joint `n` is one short bone from the shape's `s` on the same chain
-    (a wrist bone and a hand bone): too close for the shape to tell, so the name decides."""
-    if not (_below(sk, s, n) or _below(sk, n, s)):
-        return False
-    side = point[-1]
-    ends = ("shoulder", "elbow", "hand") if point[:-2] in ("shoulder", "elbow", "hand") else ("hip", "knee", "foot")
-    joints = [shaped.get(f"{e}_{side}") for e in ends]
-    if None in joints:
-        return False
-    return sk.dist(s, n) <= NEAR * (sk.dist(joints[0], joints[1]) + sk.dist(joints[1], joints[2]))
-
-
-def _below(sk, joint, ancestor):
-    while joint >= 0:
-        joint = sk.parents[joint]
-        if joint == ancestor:
-            return True
-    return False
