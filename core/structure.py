@@ -25,6 +25,7 @@ STRAIGHT_DEG = 1.0  # a joint that never bends more than this is inside a bone (
 ARM = (1.27, 0.65, 0.55, 0.35)
 LEG = (1.0, 0.35, 0.45, 0.1)
 CANDIDATES = 8  # joint choices per limb tried in pairs
+LIMB_TOLERANCE = 0.1  # |log| of the length ratio of a pair of limbs that costs nothing
 MIN_BRANCH = 0.05  # of the body size: shorter branches are fingers, toes, face or helper bones
 MAX_BRANCHES = 6  # longest branches of a fork tried as limbs (legs and trunk, arms and head)
 MAX_ASYMMETRY = 0.25  # |log| of the length ratio of the two arms or the two legs
@@ -98,13 +99,19 @@ class Skeleton:
         """Largest angle (degrees) over the frames between the bones a→b and b→c."""
         if (a, b, c) not in self._bends:
             self._bends[a, b, c] = self._bend(a, b, c)
-        return self._bends[a, b, c]
+        return self._bends[a, b, c][0]
+
+    def bend_range(self, a, b, c):
+        """How much (degrees) the angle between the bones a→b and b→c changes over the frames."""
+        self.bend(a, b, c)
+        return self._bends[a, b, c][1]
 
     def _bend(self, a, b, c):
         u, v = self.pos[:, b] - self.pos[:, a], self.pos[:, c] - self.pos[:, b]
         cos = np.einsum("fi,fi->f", u, v) / np.maximum(
             np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1), 1e-12)
-        return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))).max())
+        angle = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+        return float(angle.max()), float(angle.max() - angle.min())
 
 
 def limb_joints(sk, base, start, shape):
@@ -123,7 +130,7 @@ def limb_joints(sk, base, start, shape):
         if sk.dist(j, last) > COINCIDENT * sk.size:
             kept.append(j)
             last = j
-    if len(sk.pos) > 1:  # a fork, or the joint before a last bone, is a joint even held still
+    if _moves(sk, kept):  # a fork, or the joint before a last bone, is a joint even held still
         kept = [j for i, j in enumerate(kept) if i in (0, len(kept) - 1) or len(sk.children[j]) > 1
                 or not sk.children[sk.main[j]] or sk.bend(kept[i - 1], j, kept[i + 1]) > STRAIGHT_DEG]
     along = np.cumsum([sk.dist(kept[0], base)] + [sk.dist(a, b) for a, b in zip(kept, kept[1:])]) if kept else []
@@ -147,6 +154,13 @@ def limb_joints(sk, base, start, shape):
     return sorted(found)[:CANDIDATES]
 
 
+def _moves(sk, chain):
+    """Whether the frames bend the chain at all: a still motion says nothing of twist bones."""
+    if len(sk.pos) < 2:
+        return False
+    return any(sk.bend_range(a, b, c) > STRAIGHT_DEG for a, b, c in zip(chain, chain[1:], chain[2:]))
+
+
 def limb_pair(sk, a, b, shape):
     """The best (left-or-right, other) candidates of two limbs: as long as each other, and as far
     apart at their roots as a body is wide (a collar or hip bone starts near the middle, the
@@ -158,7 +172,7 @@ def limb_pair(sk, a, b, shape):
         for cb in b:
             width = gaps[roots[0].index(ca[1]), roots[1].index(cb[1])]
             narrow = max(0.0, 1 - width / ((ca[5] + cb[5]) / 2) / shape[3])
-            score = ca[0] + cb[0] + 2 * narrow + 2 * _symmetry(ca[5], cb[5])
+            score = ca[0] + cb[0] + 2 * narrow + max(0.0, _symmetry(ca[5], cb[5]) - LIMB_TOLERANCE)
             if best is None or score < best[0]:
                 best = (score, ca[1:5], cb[1:5])
     return best[1], best[2]

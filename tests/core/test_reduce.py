@@ -335,9 +335,15 @@ def test_contacts_of_a_walk():
 
 def test_contacts_need_feet():
     motion, _ = walk(steps=1)
+    # feet whose names say nothing are found by the skeleton's shape
     names = [n.replace("Ankle", "Blob").replace("Toe", "Blub") for n in motion.names]
+    assert {c.point for c in find_contacts(Motion(motion.positions, names, motion.parents, motion.fps))} >= {
+        "foot_l", "foot_r"}
+    # legs that end at the knees have none
+    keep = [j for j, n in enumerate(motion.names) if not n.endswith(("Ankle", "Toe"))]
+    parents = [keep.index(motion.parents[j]) if motion.parents[j] >= 0 else -1 for j in keep]
     with pytest.raises(MappingError, match="foot"):
-        find_contacts(Motion(motion.positions, names, motion.parents, motion.fps))
+        find_contacts(Motion(motion.positions[:, keep], [motion.names[j] for j in keep], parents, motion.fps))
 
 
 def test_bad_input_is_a_parameter_error(performer):
