@@ -1,10 +1,13 @@
-"""Canonical body points and the automatic mapping of a rig's bone names onto them.
+"""Canonical body points and the automatic mapping of a rig onto them.
 
 A body point is the *head* of a bone (the joint where it starts): `knee_l` is the head of the
-left shin (`ltibia`, `LeftLeg`, `LeftKnee`, `DEF-shin.L`, `calf_l` ...). The mapping reads a
-side marker and a stem from each name, looks the stem up in a list of synonyms in order of
-preference, and uses the hierarchy to break ties: a limb point must lie below the point above
-it (knee below hip, hand below elbow) and, among equals, the bone nearest the root wins.
+left shin (`ltibia`, `LeftLeg`, `LeftKnee`, `DEF-shin.L`, `calf_l` ...). Where joint positions
+are known (a rest pose, or frames of a motion: `map_motion`), the skeleton's shape decides
+(`structure`, `structure_names`) and names break ties and give the sides. By names alone
+(`map_by_names`), a side marker and a stem are read from each name, the stem is looked up in a
+list of synonyms in order of preference, and the hierarchy breaks ties: a limb point must lie
+below the point above it (knee below hip, hand below elbow) and, among equals, the bone
+nearest the root wins.
 """
 
 import re
