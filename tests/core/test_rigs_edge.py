@@ -94,6 +94,19 @@ def test_a_skirt_below_the_pelvis_is_no_pair_of_legs(cmu_clip):
     assert named(skirt, found)["knee_l"] == "LeftKnee" and named(skirt, found)["foot_r"] == "RightAnkle"
 
 
+def test_legs_from_a_pelvis_bone_below_the_hip_bone_map():
+    # Daz Genesis: hip -> pelvis -> both thighs, hip -> abdomen: the legs' fork sits on the hip
+    performer = keypose_motion(seed=5, n_keyposes=3)[0]
+    names = ["Bone.hip", "Bone.pelvis"] + [f"Bone.{j:03d}" for j in range(1, performer.n_joints)]
+    parents = [-1, 0] + [1 if performer.names[j].endswith("Hip") else (0 if p == 0 else p + 1)
+                         for j, p in enumerate(performer.parents) if j]
+    positions = np.concatenate([performer.positions[:, :1], performer.positions], axis=1)
+    found = map_motion(Motion(positions, names, parents, performer.fps))
+    original = {p: performer.names[names.index(b) - 1] for p, b in found.points.items()}
+    assert found.points["pelvis"] == "Bone.hip"
+    assert original["hip_l"] == "LeftHip" and original["knee_r"] == "RightKnee" and original["neck"] == "Neck"
+
+
 def test_overrides_win_over_shape_and_names():
     performer = keypose_motion(seed=5, n_keyposes=3)[0]
     found = map_motion(performer, overrides={"hand_l": "LeftElbow"})
