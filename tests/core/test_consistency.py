@@ -3,7 +3,8 @@
 import numpy as np
 
 from core import synth
-from core.consistency import Alignment, dtw_path, normalised_poses, pair_consistency
+from core.consistency import Alignment, pair_consistency
+from core.propagate import normalised_poses, warp_path
 from core.motion import Motion
 
 
@@ -27,7 +28,7 @@ def test_dtw_path_is_monotone_and_finds_a_time_warp():
     t = np.linspace(0, 1, 80)
     a = np.sin(2 * np.pi * t)[:, None]
     b = np.sin(2 * np.pi * t ** 1.5)[:, None]
-    path = dtw_path(a, b)
+    path, _cost = warp_path(a, b)
     assert tuple(path[0]) == (0, 0) and tuple(path[-1]) == (79, 79)
     assert np.all(np.diff(path, axis=0) >= 0) and np.all(np.diff(path, axis=0).sum(axis=1) >= 1)
     # the peak of a (t = 0.25) aligns with the peak of b (t^1.5 = 0.25)
