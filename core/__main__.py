@@ -1,4 +1,4 @@
-"""`python -m core detect|positions|evaluate|report ...` — the core without Blender.
+"""`python -m core detect|positions|evaluate|report|propagate ...` — the core without Blender.
 
 Bad input exits with status 2 and one line on stderr that names the file and what is wrong.
 """
@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import propagate as propagation
 from . import report
 from .detectors import DEFAULT_METHOD, DETECTORS, detect
 from .errors import KeyposeError
@@ -85,6 +86,15 @@ def _parser():
     r.add_argument("--method", default=DEFAULT_METHOD, choices=sorted(DETECTORS))
     _add_params(r)
     r.add_argument("--out", required=True, help="the .html to write")
+
+    g = sub.add_parser("propagate", help="carry key poses of a reference take to other takes")
+    g.add_argument("reference", help="the take whose key poses are given (.bvh or .amc)")
+    g.add_argument("targets", nargs="+", help="takes of the same movement to carry them to")
+    g.add_argument("--frames", required=True, help="the reference's key poses: 0-based frames, "
+                   "comma-separated, as detect --json gives them")
+    g.add_argument("--asf", help="the ASF skeleton of an AMC reference")
+    g.add_argument("--target-asf", help="the ASF skeleton of AMC targets")
+    g.add_argument("--json", action="store_true", help="print one JSON object per target")
     return ap
 
 
@@ -138,11 +148,30 @@ def _report(args):
     print(f"{args.out}: {len(sections)} motions")
 
 
+def _propagate(args):
+    frames = propagation.parse_frames(args.frames)
+    reference = read_motion(args.reference, asf=args.asf)
+    propagation.check_frames(frames, reference.n_frames, args.reference)
+    targets = [(path, read_motion(path, asf=args.target_asf)) for path in args.targets]
+    for path, target in targets:
+        result = propagation.propagate(reference, frames, target)
+        if args.json:
+            print(json.dumps({"file": str(path), "frames": result.frames.tolist(), "n_frames": target.n_frames,
+                              "fps": target.fps, "cost": round(result.cost, 4),
+                              "unmatched": result.unmatched.tolist(), "warnings": result.warnings}))
+        else:
+            print(f"{path}: {len(result.frames)} key poses (cost {result.cost:.2f}): "
+                  + ", ".join(str(f) for f in result.frames))
+        for w in result.warnings:
+            print(f"warning: {w}", file=sys.stderr)
+
+
 @small_pages()
 def main(argv=None):
     args = _parser().parse_args(argv)
     try:
-        {"detect": _detect, "positions": _positions, "evaluate": _evaluate, "report": _report}[args.command](args)
+        {"detect": _detect, "positions": _positions, "evaluate": _evaluate, "report": _report,
+         "propagate": _propagate}[args.command](args)
     except KeyposeError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -9,11 +9,11 @@ the target's first or last frame) has no counterpart. The mean cost along the pa
 alike the takes are: above `SAME_MOVEMENT_COST` they are probably not the same movement.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import MotionError
+from .errors import KeyposeError, MotionError
 from .skeleton import BODY_POINTS, body_size, map_body_points
 
 ANALYSIS_FPS = 30.0  # a phase needs no more; chosen on the HDM05 bd->bk direction (30 > 60 > 15)
@@ -21,7 +21,8 @@ VELOCITY_WEIGHT = 0.3  # seconds: pose velocities count as the displacement over
 LIFT_WEIGHT = 2.0  # seconds: the pelvis's vertical velocity (hops, jumps, crouches)
 RADIUS = 8  # analysis frames either side of the coarse path searched at the finer level
 FULL_CELLS = 40_000  # below this many cells, one full DTW without a coarser level
-SAME_MOVEMENT_COST = 1.0  # mean path cost above which a warning says "not the same movement"
+SAME_MOVEMENT_COST = 1.15  # alignment cost above which a warning says "not the same movement"
+# (chosen on half the HDM05 classes, checked on the other half: bench/bench_propagate.py)
 
 POSE_POINTS = tuple(p for p in BODY_POINTS if p != "pelvis")
 
@@ -67,6 +68,15 @@ def features(motion, mapping=None, rate=ANALYSIS_FPS):
         return np.concatenate([poses, np.zeros_like(poses), np.zeros_like(lift)], axis=1)
     return np.concatenate([poses, VELOCITY_WEIGHT * rate * np.gradient(poses, axis=0),
                            LIFT_WEIGHT * rate * np.gradient(lift, axis=0)], axis=1)
+
+
+def spread(values):
+    """RMS distance of a take's feature rows from their mean: the unit of the alignment cost.
+
+    Energetic takes (hops) align at a higher raw cost than quiet ones; in this unit one
+    threshold separates same from different movements for both.
+    """
+    return float(np.sqrt(((values - values.mean(axis=0)) ** 2).sum(axis=1).mean()))
 
 
 def _halve(x):
@@ -173,18 +183,21 @@ class Alignment:
     """The warping path between a reference take A and a target take B, at the analysis rate."""
 
     path: np.ndarray  # (L, 2) analysis frames (i of A, j of B)
-    cost: float  # mean cost along the path
+    cost: float  # mean cost along the path, in units of the takes' spread (see `spread`)
     fps_a: float
     fps_b: float
     n_a: int
     n_b: int
     rate: float = ANALYSIS_FPS
-    warnings: list = field(default_factory=list)
 
     @classmethod
     def of(cls, motion_a, motion_b, rate=ANALYSIS_FPS):
-        path, cost = warp_path(features(motion_a, rate=rate), features(motion_b, rate=rate))
-        return cls(path, cost, motion_a.fps, motion_b.fps, motion_a.n_frames, motion_b.n_frames, rate)
+        fa, fb = features(motion_a, rate=rate), features(motion_b, rate=rate)
+        path, cost = warp_path(fa, fb)
+        scale = np.sqrt(spread(fa) * spread(fb))
+        cost = cost / scale if scale > 0 else (0.0 if cost == 0 else np.inf)  # still takes
+        return cls(path, cost,
+                   motion_a.fps, motion_b.fps, motion_a.n_frames, motion_b.n_frames, rate)
 
     def reversed(self):
         return Alignment(self.path[:, ::-1], self.cost, self.fps_b, self.fps_a, self.n_b, self.n_a, self.rate)
@@ -216,6 +229,17 @@ class Propagation:
     unmatched: np.ndarray  # reference frames whose phase lies outside the target
     cost: float
     warnings: list
+
+
+def parse_frames(text):
+    """`--frames 12,40,97` as a list of ints, or a KeyposeError naming the parameter."""
+    try:
+        frames = [int(t) for t in text.split(",") if t.strip()]
+    except ValueError:
+        frames = None
+    if not frames or any(f < 0 for f in frames):
+        raise KeyposeError(f"--frames: expected comma-separated frame indices >= 0, not {text!r}")
+    return frames
 
 
 def check_frames(frames, n_frames, label):
