@@ -21,8 +21,8 @@ VELOCITY_WEIGHT = 0.3  # seconds: pose velocities count as the displacement over
 LIFT_WEIGHT = 2.0  # seconds: the pelvis's vertical velocity (hops, jumps, crouches)
 RADIUS = 8  # analysis frames either side of the coarse path searched at the finer level
 FULL_CELLS = 40_000  # below this many cells, one full DTW without a coarser level
-SAME_MOVEMENT_COST = 1.15  # alignment cost above which a warning says "not the same movement"
-# (chosen on half the HDM05 classes, checked on the other half: bench/bench_propagate.py)
+SAME_MOVEMENT_COST = 1.0  # alignment cost above which a warning says "not the same movement"
+# (the equal-error point on half the HDM05 classes, checked on the other: bench/bench_propagate.py)
 
 POSE_POINTS = tuple(p for p in BODY_POINTS if p != "pelvis")
 
@@ -207,6 +207,9 @@ class Alignment:
         at = np.asarray(frames, dtype=np.float64) * (self.rate / self.fps_a)
         keys, first = np.unique(self.path[:, 0], return_index=True)
         means = np.add.reduceat(self.path[:, 1], first) / np.diff(np.append(first, len(self.path)))
+        # the last frames of a take can lie past its last analysis frame: their ends meet too
+        keys = np.append(keys, max(keys[-1], (self.n_a - 1) * self.rate / self.fps_a))
+        means = np.append(means, max(means[-1], (self.n_b - 1) * self.rate / self.fps_b))
         mapped = np.interp(at, keys, means) * (self.fps_b / self.rate)
         return np.clip(np.round(mapped), 0, self.n_b - 1).astype(np.int64)
 

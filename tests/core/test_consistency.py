@@ -4,8 +4,8 @@ import numpy as np
 
 from core import synth
 from core.consistency import Alignment, pair_consistency
-from core.propagate import normalised_poses, warp_path
 from core.motion import Motion
+from core.propagate import normalised_poses, warp_path
 
 
 def performers():
