@@ -229,6 +229,7 @@ class Alignment:
 @dataclass
 class Propagation:
     frames: np.ndarray  # target frames of the reference key poses that have a counterpart
+    sources: np.ndarray  # the reference frame each of `frames` was carried from
     unmatched: np.ndarray  # reference frames whose phase lies outside the target
     cost: float
     warnings: list
@@ -261,7 +262,7 @@ def propagate(reference, frames, target, alignment=None):
     frames = check_frames(frames, reference.n_frames, reference.label)
     alignment = alignment or Alignment.of(reference, target)
     keep = alignment.has_counterpart(frames)
-    carried = np.unique(alignment.carry(frames[keep]))
+    carried, first = np.unique(alignment.carry(frames[keep]), return_index=True)  # two may meet
     warnings = []
     if alignment.cost > SAME_MOVEMENT_COST:
         warnings.append(f"{target.label}: alignment cost {alignment.cost:.2f} > {SAME_MOVEMENT_COST:g}; "
@@ -269,4 +270,4 @@ def propagate(reference, frames, target, alignment=None):
     if not keep.all():
         warnings.append(f"{target.label}: {int((~keep).sum())} key pose(s) of {reference.label} fall "
                         "outside this take (it starts later or ends earlier)")
-    return Propagation(carried, frames[~keep], alignment.cost, warnings)
+    return Propagation(carried, frames[keep][first], frames[~keep], alignment.cost, warnings)

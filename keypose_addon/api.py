@@ -19,6 +19,7 @@ from ..core.detectors import DEFAULT_METHOD, KeyPoses
 from ..core.detectors import detect as core_detect
 from ..core.errors import KeyposeError, MotionError
 from ..core.memory import small_pages
+from ..core.propagate import propagate as core_propagate
 from ..core.reduce import find_contacts
 from ..core.skeleton import BODY_POINTS
 from . import compression, fastsample, guards, sampling, writing
@@ -128,6 +129,31 @@ def stored_keyposes(obj):
                         body_points=json.loads(found.body_points or "{}"))
     keyposes.frame_start = found.frame_start
     return keyposes
+
+
+def propagate(source, target, exact=None):
+    """The key poses stored on `source` carried to the same phases of `target`'s action.
+
+    Both are sampled (the source over the range its key poses were found in, the target over
+    its action's range) and aligned in time (`core.propagate`). The result is remembered on
+    `target` as its key poses and returned with the alignment's cost; its warnings say when
+    the two are probably not the same movement, or some key poses fall outside the target.
+    """
+    sampling.require_armature(target)
+    guards.require_local(target)
+    reference = stored_keyposes(source)
+    notes = []
+    first = first_frame(reference)
+    motion = sample(source, first, first + reference.n_frames - 1, exact, warnings=notes)
+    start, end = frame_range(target)
+    other = sample(target, start, end, exact, warnings=notes)
+    result = core_propagate(motion, reference.frames, other)
+    scores = reference.scores[np.searchsorted(reference.frames, result.sources)]
+    keyposes = KeyPoses(result.frames, scores, None, None, reference.method, reference.params, other.n_frames,
+                        other.fps, body_points=reference.body_points, warnings=notes + result.warnings)
+    keyposes.frame_start = start
+    _remember(target, keyposes)
+    return keyposes, result.cost
 
 
 @small_pages()

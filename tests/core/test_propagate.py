@@ -39,6 +39,7 @@ def test_key_poses_land_on_a_time_warped_copy_at_another_frame_rate():
     result = propagate(a, keys_a, b)
     assert len(result.frames) == 6 and np.abs(result.frames - keys_b).max() <= 2
     assert result.unmatched.size == 0 and result.warnings == []
+    np.testing.assert_array_equal(result.sources, keys_a)
     # and back: 60 fps frames onto 120 fps ones
     back = propagate(b, keys_b, a)
     assert np.abs(back.frames - keys_a).max() <= 4
@@ -58,6 +59,7 @@ def test_a_take_that_starts_later_has_no_counterpart_for_the_early_key_pose():
     result = propagate(a, keys, a.frames(start, a.n_frames))
     np.testing.assert_array_equal(result.unmatched, keys[:1])
     assert np.abs(result.frames - (keys[1:] - start)).max() <= 3
+    np.testing.assert_array_equal(result.sources, keys[1:])
     assert any("1 key pose(s)" in w and "outside this take" in w for w in result.warnings)
 
 
