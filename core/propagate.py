@@ -196,8 +196,7 @@ class Alignment:
         path, cost = warp_path(fa, fb)
         scale = np.sqrt(spread(fa) * spread(fb))
         cost = cost / scale if scale > 0 else (0.0 if cost == 0 else np.inf)  # still takes
-        return cls(path, cost,
-                   motion_a.fps, motion_b.fps, motion_a.n_frames, motion_b.n_frames, rate)
+        return cls(path, cost, motion_a.fps, motion_b.fps, motion_a.n_frames, motion_b.n_frames, rate)
 
     def reversed(self):
         return Alignment(self.path[:, ::-1], self.cost, self.fps_b, self.fps_a, self.n_b, self.n_a, self.rate)
@@ -253,7 +252,7 @@ def check_frames(frames, n_frames, label):
         raise MotionError(f"{label}: no key-pose frames given")
     bad = [f for f in frames.tolist() if not (float(f).is_integer() and 0 <= f < n_frames)]
     if bad:
-        raise MotionError(f"{label}: key-pose frame {bad[0]} is outside 0..{n_frames - 1}")
+        raise MotionError(f"{label}: key-pose frame {bad[0]} is not a frame of 0..{n_frames - 1}")
     return np.unique(frames.astype(np.int64))
 
 

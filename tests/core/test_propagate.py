@@ -106,8 +106,8 @@ def test_the_path_is_monotone_and_spans_both_takes():
     assert np.all(steps >= 0) and np.all(steps.sum(axis=1) >= 1) and np.all(steps <= 1)
 
 
-@pytest.mark.parametrize("frames, words", [([], "no key-pose frames"), ([5, 10_000], "frame 10000 is outside"),
-                                           ([2.5], "frame 2.5 is outside")])
+@pytest.mark.parametrize("frames, words", [([], "no key-pose frames"), ([5, 10_000], "frame 10000 is not a frame of 0"),
+                                           ([2.5], "frame 2.5 is not a frame of 0")])
 def test_bad_reference_frames_are_named(frames, words):
     a, _ = synth.keypose_motion(n_keyposes=2, seed=1)
     with pytest.raises(MotionError, match=words):
@@ -131,7 +131,7 @@ def test_cli_json_one_object_per_target_and_a_warning_for_another_movement(mocap
 @pytest.mark.parametrize("argv, words", [
     (["{ref}", "{ref}", "--frames", "3,x"], "--frames: expected comma-separated frame indices"),
     (["{ref}", "{ref}", "--frames", "-4"], "--frames: expected"),
-    (["{ref}", "{ref}", "--frames", "500"], f"{SQUAT_BD}: key-pose frame 500 is outside 0..139"),
+    (["{ref}", "{ref}", "--frames", "500"], f"{SQUAT_BD}: key-pose frame 500 is not a frame of 0..139"),
     (["{ref}", "{ref}", "{tmp}/gone.bvh", "--frames", "74"], "gone.bvh"),
 ])
 def test_cli_bad_input_is_status_2_and_one_line_before_any_output(mocap, tmp_path, capsys, argv, words):
