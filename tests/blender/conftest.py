@@ -22,13 +22,6 @@ USER_DIR = tempfile.mkdtemp(prefix="keypose-blender-user-")
 os.environ["BLENDER_USER_RESOURCES"] = USER_DIR
 atexit.register(shutil.rmtree, USER_DIR, ignore_errors=True)
 PACKAGE = "bl_ext.user_default.keypose"
-IN_CI = os.environ.get("CI") == "true"
-
-
-def _missing(reason):
-    if IN_CI:
-        pytest.fail(reason + " (CI=true: this must not be skipped)")
-    pytest.skip(reason)
 
 
 @pytest.fixture(scope="session")
@@ -36,7 +29,7 @@ def bpy():
     try:
         import bpy
     except ImportError as error:
-        _missing(f"the bpy module is not importable here ({error}); use a venv with `pip install bpy`")
+        pytest.fail(f"the bpy module is not importable here ({error}); use a venv with `pip install bpy`")
     return bpy
 
 
@@ -87,16 +80,10 @@ def scene(bpy, keypose):
     return sc
 
 
-def data_dir():
-    return os.environ.get("KEYPOSE_DATA") or os.path.join(ROOT, "..", "shared", "mocap")
-
-
 @pytest.fixture(scope="session")
 def mocap():
-    path = data_dir()
-    if not os.path.isdir(path):
-        _missing(f"no mocap data at {path} (set KEYPOSE_DATA)")
-    return path
+    """The folder of real clips in the repository (tests/data; ../shared is for benchmarks only)."""
+    return os.path.join(ROOT, "tests", "data")
 
 
 @pytest.fixture(scope="session")

@@ -7,10 +7,7 @@ import pytest
 
 
 def test_core_bvh_positions_equal_blenders(kp, keypose, bvh_armature, cmu_bvh):
-    try:
-        read_motion = importlib.import_module(keypose.__name__ + ".core.io").read_motion
-    except ImportError:
-        pytest.skip("core.io is not importable yet")
+    read_motion = importlib.import_module(keypose.__name__ + ".core.io").read_motion
     path, units = cmu_bvh
     core = read_motion(path, units=units)
     blender = kp.api.sample(bvh_armature)

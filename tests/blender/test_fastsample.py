@@ -211,7 +211,7 @@ def mocap_paths(mocap):
         "bvh": [os.path.join(mocap, "cmu_bvh", f"cgspeed_max_131_0{n}.bvh") for n in (1, 3)],
         "amc": [(os.path.join(mocap, "hdm05", "HDM_bd_hopBothLegs1hops_001_120.amc"),
                  os.path.join(mocap, "hdm05", "HDM_bd.asf")),
-                (os.path.join(mocap, "cmu_mocap6", "amc", "13_29.amc"),
+                (os.path.join(mocap, "cmu_mocap6", "amc", "13_29_first600.amc"),
                  os.path.join(mocap, "cmu_mocap6", "asf", "13.asf"))],
     }
 

@@ -56,10 +56,8 @@ def test_quaternion_conversion_matches_mathutils(kp):
 
 
 def _amc_reader(keypose):
-    try:
-        return importlib.import_module(keypose.__name__ + ".core.io.asfamc").read_amc_rig
-    except ImportError:
-        pytest.skip("core.io (the ASF/AMC reader) is not importable yet")
+    """The installed package's ASF/AMC reader: an import that fails fails the test."""
+    return importlib.import_module(keypose.__name__ + ".core.io.asfamc").read_amc_rig
 
 
 def test_asf_amc_import_plays_the_readers_motion(bpy, kp, keypose, scene, mocap):

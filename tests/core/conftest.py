@@ -1,24 +1,13 @@
-"""Shared fixtures: where the real mocap lives (read in place, never copied)."""
+"""Shared fixtures: the real mocap shipped with the tests (tests/data, see its README)."""
 
-import os
 from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
-
-
-def mocap_root():
-    return Path(os.environ.get("KEYPOSE_DATA") or REPO.parent / "shared" / "mocap")
+DATA = Path(__file__).resolve().parents[1] / "data"
 
 
 @pytest.fixture(scope="session")
 def mocap():
-    """The folder of real mocap; skipped with a reason when absent, a failure in CI."""
-    root = mocap_root()
-    if not (root / "hdm05").is_dir():
-        message = f"real mocap not found at {root} (set KEYPOSE_DATA)"
-        if os.environ.get("CI") == "true":
-            pytest.fail(message)
-        pytest.skip(message)
-    return root
+    """The folder of real clips in the repository (the big ../shared set is for benchmarks only)."""
+    return DATA

@@ -1,36 +1,55 @@
 """The readers under attack: generated and mutated BVH and ASF/AMC files, and named worst cases.
 
-Every input ends in one of two ways, within a time and a memory bound: a Motion and a Rig with
-finite positions, or a MotionFileError that names one of the input files and a line in it. A
-file the generator made valid must read, with the joints and frames it was made with.
-Hypothesis runs derandomized (the same inputs on every run, no example database), so CI is
-reproducible; the number of inputs tried is printed at the end of the module.
+Every input ends in one of two ways, within a memory bound: a Motion and a Rig with finite
+positions, or a MotionFileError that names one of the input files and a line in it. A file the
+generator made valid must read, with the joints and frames it was made with.
+Hypothesis draws from one seed (KEYPOSE_FUZZ_SEED, default 0; no example database), so every run
+tries the same inputs; a failure names the seed and prints Hypothesis's `@reproduce_failure` blob.
+The number of inputs tried is printed at the end of the module. Speed is measured in bench/.
 """
 
+import functools
+import os
 import re
 import sys
-import time
 import tracemalloc
 from collections import Counter
 from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
 
 from core.errors import MotionFileError
 from core.io import parallel, read_motion, read_rig
 
-SECONDS_PER_INPUT = 3.0  # per reader; typical: milliseconds, the worst cases below 1 s; generous for CI
 PEAK_BYTES = 64e6  # tracemalloc peak of one input, both readers (the largest real file needs ~25 MB)
-FUZZ = settings(derandomize=True, database=None, deadline=None,
+SEED = int(os.environ.get("KEYPOSE_FUZZ_SEED", "0"))
+FUZZ = settings(database=None, deadline=None, print_blob=True,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 
 def fuzz(examples):
-    """The fuzzing settings with `examples` inputs."""
-    return settings(FUZZ, max_examples=examples)
+    """Decorate a Hypothesis test: `examples` inputs drawn from SEED, which a failure names."""
+    def decorate(test):
+        test = seed(SEED)(settings(FUZZ, max_examples=examples)(test))
+
+        @functools.wraps(test)
+        def run(*args, **kwargs):
+            try:
+                return test(*args, **kwargs)
+            except BaseException as error:
+                error.add_note(f"fuzz seed {SEED}: KEYPOSE_FUZZ_SEED={SEED} tries these inputs again")
+                raise
+        return run
+    return decorate
+
+
+def editor_lines(data):
+    """Lines as an editor shows them: each CRLF, LF or lone CR ends one. The reader ends a line at
+    each LF, and at each CR of a file without LF (old Mac), so the line of its errors is at most this."""
+    return len(re.split(rb"\r\n|\r|\n", data))
 
 BVH_CHANNELS = [f"{axis}{kind}" for kind in ("position", "rotation") for axis in "XYZ"]
 ROOT_DOFS = ["TX", "TY", "TZ", "RX", "RY", "RZ"]
@@ -46,7 +65,7 @@ def tried(pytestconfig):
     """Inputs tried, by kind; printed when the module is done (the README quotes the total)."""
     counts = Counter()
     yield counts
-    summary = (f"fuzzed readers: {sum(counts.values())} inputs ("
+    summary = (f"fuzzed readers (seed {SEED}): {sum(counts.values())} inputs ("
                + ", ".join(f"{kind} {n}" for kind, n in sorted(counts.items())) + ")")
     plugins = pytestconfig.pluginmanager
     with plugins.get_plugin("capturemanager").global_and_fixture_disabled():  # shown even under -q
@@ -61,7 +80,7 @@ def workdir(tmp_path_factory):
 def attempt(counts, kind, path, asf=None):
     """Read `path` as a Motion and as a Rig; the Motion, or the MotionFileError both raise.
 
-    Asserts the time and memory bound, that a success has finite positions of the right shape
+    Asserts the memory bound, that a success has finite positions of the right shape
     and that an error names one of the files and a line inside it.
     """
     counts[kind] += 1
@@ -69,7 +88,6 @@ def attempt(counts, kind, path, asf=None):
     outcomes = []
     for read in (read_motion, read_rig):
         tracemalloc.start()
-        start = time.perf_counter()
         try:
             outcomes.append(read(path, asf=asf))
         except MotionFileError as error:
@@ -77,16 +95,13 @@ def attempt(counts, kind, path, asf=None):
         finally:
             peak = tracemalloc.get_traced_memory()[1]
             tracemalloc.stop()
-        seconds = time.perf_counter() - start
-        assert seconds < SECONDS_PER_INPUT, f"{read.__name__} took {seconds:.2f} s"
         assert peak < PEAK_BYTES, f"{read.__name__} peaked at {peak / 1e6:.0f} MB"
     motion, rig = outcomes
     if isinstance(motion, MotionFileError):
         assert isinstance(rig, MotionFileError) and str(rig) == str(motion)
         named = Path(motion.path)
         assert named in files, f"the error names {named}, not an input"
-        n_lines = named.read_bytes().count(b"\n") + 1
-        assert motion.line is not None and 1 <= motion.line <= n_lines, str(motion)
+        assert motion.line is not None and 1 <= motion.line <= editor_lines(named.read_bytes()), str(motion)
         return motion
     assert not isinstance(rig, MotionFileError), f"the Rig reader refused what the Motion reader read: {rig}"
     assert motion.positions.shape == (motion.n_frames, len(motion.names), 3)
@@ -172,16 +187,16 @@ def first_frames(data, frames, bvh):
     return data[:re.search(rb"\n%d\r?\n" % (frames + 1), data).start() + 1]
 
 
-REAL = {  # name: (motion file, skeleton) under ../shared/mocap
+REAL = {  # name: (motion file, skeleton) under tests/data
     "cmu_bvh": ("cmu_bvh/cgspeed_max_131_03.bvh", None),
-    "hdm05": ("hdm05/HDM_bk_lieDownFloor_007_120.amc", "hdm05/HDM_bk.asf"),
-    "cmu_amc": ("cmu_mocap6/amc/13_30.amc", "cmu_mocap6/asf/13.asf"),
+    "hdm05": ("hdm05/HDM_bk_kickLFront1Reps_007_120.amc", "hdm05/HDM_bk.asf"),
+    "cmu_amc": ("cmu_mocap6/amc/13_29_first600.amc", "cmu_mocap6/asf/13.asf"),
 }
 
 
 @pytest.fixture(scope="module")
 def real_files(mocap):
-    """{name: (motion bytes, skeleton bytes or None)}, read in place."""
+    """{name: (motion bytes, skeleton bytes or None)}."""
     return {name: ((mocap / motion).read_bytes(), (mocap / skeleton).read_bytes() if skeleton else None)
             for name, (motion, skeleton) in REAL.items()}
 
@@ -217,7 +232,7 @@ def test_whole_real_files_edited(real_files, workdir, tried, name):
     """Edits anywhere in a whole take (the bulk parsers' chunks, the last frame, the file's end)."""
     motion_bytes, skeleton_bytes = real_files[name]
     whole = attempt(tried, f"{name} whole", *write_pair(workdir, name, motion_bytes, skeleton_bytes))
-    assert not isinstance(whole, MotionFileError) and whole.n_frames > 500
+    assert not isinstance(whole, MotionFileError) and whole.n_frames > 250
 
     @fuzz(6)
     @given(data=st.data())
@@ -441,7 +456,7 @@ def test_worst_bvh_files(workdir, tried, name):
 
 
 def test_a_deep_bvh_hierarchy_reads(workdir, tried):
-    """2000 joints nested 2000 deep: no recursion limit, in the time bound."""
+    """2000 joints nested 2000 deep: no recursion limit."""
     motion = attempt(tried, "bvh worst", write_pair(workdir, "deep", joint_chain(2000).encode(), None)[0])
     must_read(motion, [f"J{j}" for j in range(2000)], 2)
     assert motion.parents[-1] == 1998
@@ -516,3 +531,14 @@ def test_a_deep_asf_hierarchy_reads(workdir, tried):
     files = write_pair(workdir, "deep", amc_text(2, names).encode(), asf.encode())
     motion = attempt(tried, "asf/amc worst", *files)
     must_read(motion, ["root"] + names, 2)
+
+
+@pytest.mark.parametrize("suffix", [".bvh", ".asf"])
+def test_a_lone_carriage_return_ends_a_line(workdir, tried, suffix):
+    """b'\\r F' (once found by the fuzzer): old Mac line ends, so the error is on line 2 of 2."""
+    path = workdir / f"cr{suffix}"
+    path.write_bytes(b"\r F")
+    amc = workdir / "cr.amc"
+    amc.write_bytes(b":DEGREES\n1\n")
+    error = attempt(tried, "line ends", *((path,) if suffix == ".bvh" else (amc, path)))
+    assert isinstance(error, MotionFileError) and error.line == 2 == editor_lines(path.read_bytes())

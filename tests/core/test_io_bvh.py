@@ -1,7 +1,6 @@
 """The BVH reader: geometry checked by hand, every rotation order, units, real files, bad input."""
 
 import itertools
-import time
 import tracemalloc
 
 import numpy as np
@@ -240,15 +239,14 @@ def test_bad_rows_name_line_and_frame(tmp_path, rows, line, frame, words):
     (lambda t: t.replace("MOTION", "MOTIONS"), 21, "unexpected 'MOTIONS'"),
     (lambda t: t[:t.index("MOTION")], 20, "no MOTION"),
 ])
-def test_bad_motion_headers_quickly_and_without_allocating(tmp_path, change, line, words):
+def test_bad_motion_headers_fail_without_allocating(tmp_path, change, line, words):
     path = write(tmp_path, change(chain_bvh([ZEROS] * 3)), "bad.bvh")
     tracemalloc.start()
-    start = time.perf_counter()
     with pytest.raises(MotionFileError, match=words) as caught:
         read_bvh(path)
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
-    assert time.perf_counter() - start < 1.0 and peak < 20e6
+    assert peak < 20e6
     assert "bad.bvh" in str(caught.value) and caught.value.line == line
 
 

@@ -72,7 +72,7 @@ def test_a_key_pose_at_most_steps_of_a_walk(mocap):
 
 
 @pytest.mark.parametrize("clip", ["cmu_bvh/cgspeed_max_131_01.bvh", "cmu_bvh/cgspeed_max_131_03.bvh",
-                                  "cmu_mocap6/amc/13_29.amc", "cmu_mocap6/amc/13_30.amc"])
+                                  "cmu_mocap6/amc/13_29_first600.amc"])
 def test_never_more_than_one_key_pose_per_fifth_of_a_second(mocap, clip):
     asf = mocap / "cmu_mocap6" / "asf" / "13.asf" if clip.endswith(".amc") else None
     motion = read_motion(mocap / clip, asf=asf)
