@@ -3,11 +3,13 @@
 import numpy as np
 import pytest
 
+from core import synth
 from core.detectors import detect, local_maxima
-from core.detectors.semantic import whole_body_features
+from core.detectors.semantic import SemanticDetector, whole_body_features
 from core.evaluate import align_pairs, consistency, detections, load_clips, score
 from core.features import extremality, running_extremes
 from core.io import read_motion
+from core.motion import Motion
 from core.peaks import find_peaks
 from core.skeleton import map_body_points
 
@@ -73,10 +75,33 @@ def test_a_key_pose_at_most_steps_of_a_walk(mocap):
 
 @pytest.mark.parametrize("clip", ["cmu_bvh/cgspeed_max_131_01.bvh", "cmu_bvh/cgspeed_max_131_03.bvh",
                                   "cmu_mocap6/amc/13_29_first600.amc"])
-def test_never_more_than_one_key_pose_per_fifth_of_a_second(mocap, clip):
+def test_never_more_than_one_key_pose_per_quarter_second(mocap, clip):
     asf = mocap / "cmu_mocap6" / "asf" / "13.asf" if clip.endswith(".amc") else None
     motion = read_motion(mocap / clip, asf=asf)
     keys = detect(motion, "semantic")
     assert len(keys.frames) >= motion.n_frames / motion.fps / 4  # something in every few seconds
-    assert np.diff(keys.frames).min() >= 0.2 * motion.fps
+    assert np.diff(keys.frames).min() >= 0.25 * motion.fps
     assert np.all((keys.scores > 0) & (keys.scores <= 1))
+
+
+def raised_hands(centres, heights, fps=120.0, n_frames=720):
+    """The synthetic performer standing still, raising both hands in narrow bumps at `centres`."""
+    still, _ = synth.keypose_motion(n_keyposes=0, rest_s=n_frames / fps)
+    positions = np.repeat(still.positions[:1], n_frames, axis=0)
+    t = np.arange(n_frames)[:, None]
+    lift = np.sum(np.asarray(heights) * np.exp(-0.5 * ((t - np.asarray(centres)) / 5.0) ** 2), axis=1)
+    for name, share in (("LeftWrist", 1.0), ("RightWrist", 1.0), ("LeftElbow", 0.5), ("RightElbow", 0.5)):
+        positions[:, still.names.index(name), 2] += share * lift
+    return Motion(positions, still.names, still.parents, fps, "raised hands")
+
+
+def test_key_poses_a_frame_closer_than_the_default_separation_are_one():
+    """Default 0.25 s = 30 frames at 120 fps: of two raises 29 frames apart the higher is kept,
+    of two raises 30 frames apart both are."""
+    assert {p.name: p.default for p in SemanticDetector.params}["separation"] == 0.25
+    motion = raised_hands([150, 179, 450, 480], [0.5, 0.45, 0.5, 0.45])
+    candidates = set(detect(motion, "semantic", separation=0.0).frames.tolist())
+    assert {150, 179, 450, 480} <= candidates  # each raise is a key pose when nothing is separated
+    keys = set(detect(motion, "semantic").frames.tolist())
+    assert keys & {150, 179} == {150}
+    assert keys & {450, 480} == {450, 480}
