@@ -56,7 +56,7 @@ def keypose(bpy, built_zip):
 MODULES = {
     "api": "keypose_addon.api", "importer": "keypose_addon.importer", "writing": "keypose_addon.writing",
     "actions": "keypose_addon.actions", "detectors": "core.detectors", "synth": "core.synth",
-    "metrics": "core.metrics", "skeleton": "core.skeleton", "errors": "core.errors",
+    "metrics": "core.metrics", "skeleton": "core.skeleton", "errors": "core.errors", "io": "core.io",
 }
 
 
