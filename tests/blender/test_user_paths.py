@@ -5,14 +5,24 @@ ratio, the API's refusals, and the batch job's options each on their own."""
 import json
 import os
 import shutil
+import subprocess
+import sys
 
 import numpy as np
 import pytest
-from test_batch import run_batch
-from test_operators import own_markers
-from test_ui import RecordingLayout
 
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 HOP = ("hdm05", "HDM_bd_hopBothLegs1hops_001_120.amc")  # 82 frames at 120 fps
+
+
+def own_markers(markers):
+    return sorted(m.frame for m in markers if m.name.startswith("KP "))
+
+
+def run_batch(*args):
+    """`python keypose_addon/batch.py -- ARGS` in a fresh process, as a user runs it."""
+    return subprocess.run([sys.executable, os.path.join(ROOT, "keypose_addon", "batch.py"), "--", *args],
+                          capture_output=True, text=True, timeout=600, env=dict(os.environ))
 
 
 @pytest.fixture
@@ -55,13 +65,25 @@ def test_the_import_operator_takes_the_asf_it_is_given(bpy, kp, keypose, scene, 
     same_motion(kp, bpy.context.active_object, reader_motion(kp, hop), 1)
 
 
+class MenuLayout:
+    """Records the operators a menu's draw function adds, as real operator properties."""
+
+    def __init__(self, bpy):
+        self.bpy, self.operators = bpy, []
+
+    def operator(self, idname, text=""):
+        self.operators.append((idname, text))
+        return self.bpy.context.window_manager.operator_properties_last(idname)
+
+
 def test_file_import_menu_offers_the_acclaim_importer(bpy, keypose):
     ours = [draw for draw in bpy.types.TOPBAR_MT_file_import._dyn_ui_initialize()
             if getattr(draw, "__module__", "").startswith(keypose.__name__ + ".")]
     assert len(ours) == 1
-    layout = RecordingLayout(bpy)
+    layout = MenuLayout(bpy)
     ours[0](type("Menu", (), {"layout": layout})(), bpy.context)
-    assert layout.operators == ["keypose.import_amc"]
+    ((idname, text),) = layout.operators
+    assert idname == "keypose.import_amc" and "Acclaim" in text
     assert bpy.ops.keypose.import_amc.idname() == "KEYPOSE_OT_import_amc"
 
 
