@@ -94,7 +94,7 @@ def bench_sampler(bpy, kp, path):
     actions = kp["keypose_addon.actions"]
     fcurves = actions.action_fcurves(*actions.object_action(obj))
 
-    read_co = importlib.import_module(f"{PACKAGE}.keypose_addon.fastsample").read_co
+    read_co = importlib.import_module(f"{PACKAGE}.keypose_addon.sampling").read_co
 
     def read_keys():  # what any sampler from the action must do at least: read every key (as ours does)
         for fc in fcurves:

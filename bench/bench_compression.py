@@ -21,8 +21,8 @@ sampler, exact for these rigs: no constraints or drivers). For each clip:
   and mode ERROR with the largest error margin whose result stays within 1 cm and 2 cm (found by
   bisection on the margin, 8 runs per bound; the seconds are those of the run that is kept);
 - naive: every channel keyed on the frames ours keeps at 1 cm, automatic handles
-  (`writing.reduce_fcurves`), to show what choosing frames alone gives;
-- optimal (clips of at most 240 frames): `core.reduce.OptimalReference`, the best frames by
+  (`Bench.naive_keys`), to show what choosing frames alone gives;
+- optimal (clips of at most 240 frames): `bench/optimal_reference.py`, the best frames by
   dynamic programming with every channel keyed on them and the same fitted curves: the fewest
   frames within 1 cm and 2 cm, and the least max error with as many frames as ours keeps.
 
@@ -57,8 +57,9 @@ import time
 
 import numpy as np
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+sys.path[:0] = [str(pathlib.Path(__file__).resolve().parent), str(pathlib.Path(__file__).resolve().parents[1])]
 from bench_blender import PACKAGE, finish, graph_editor, install_extension  # noqa: E402
+from optimal_reference import OptimalReference  # noqa: E402
 
 HDM05_CLASSES = ("depositFloorR", "elbowToKnee1RepsLelbowStart", "grabHighR", "hopBothLegs1hops",
                  "jogLeftCircle4StepsRstart", "kickLFront1Reps", "lieDownFloor",
@@ -105,9 +106,8 @@ class Bench:
     def __init__(self, bpy, modules):
         self.bpy = bpy
         self.api, self.actions, self.writing = (modules[k] for k in ("api", "actions", "writing"))
-        self.importer, self.compression, self.reduce = (modules[k] for k in ("importer", "compression",
-                                                                              "reduce"))
-        self.fastsample = modules["fastsample"]
+        self.importer, self.compression = modules["importer"], modules["compression"]
+        self.sampling = modules["sampling"]
 
     # -- the scene
 
@@ -128,7 +128,7 @@ class Bench:
     def trim(self, obj, last_frame):
         """Drop every key after `last_frame` (the keys are one per frame, linear)."""
         for fc in self.fcurves(obj):
-            co = self.fastsample.read_co(fc)
+            co = self.sampling.read_co(fc)
             keep = co[co[:, 0] <= last_frame]
             fc.keyframe_points.clear()
             self.writing.rekey(fc, keep[:, 0], keep[:, 1], interpolation='LINEAR')
@@ -141,7 +141,7 @@ class Bench:
         fcurves = self.fcurves(obj)
         frames = set()
         for fc in fcurves:
-            frames.update(np.round(self.fastsample.read_co(fc)[:, 0]).astype(int).tolist())
+            frames.update(np.round(self.sampling.read_co(fc)[:, 0]).astype(int).tolist())
         played = self.api.sample(obj, first, last, exact=False)
         error = np.linalg.norm(played.positions - original.positions, axis=2) * 100.0
         return {"keys": self.writing.key_count(fcurves), "frames": len(frames), "mean": float(error.mean()),
@@ -201,18 +201,27 @@ class Bench:
         best["margin"] = low
         return best
 
+    def naive_keys(self, obj, frames):
+        """Key every animated F-curve on exactly `frames` (sorted, whole frames), with the values
+        the curves have there now and automatic handles: the naive reduction."""
+        frames = np.asarray(frames, dtype=np.int64)
+        first, last = int(frames[0]), int(frames[-1])
+        animated = [fc for fc in self.fcurves(obj) if len(fc.keyframe_points)]
+        values = self.sampling.continuous_samples(animated, np.arange(first, last + 1))[frames - first]
+        for fc, column in zip(animated, values.T, strict=True):
+            self.writing.rekey(fc, frames, column)
+
     def naive(self, obj, source, original, first, last, frames):
-        copy, _, seconds = self.on_a_copy(obj, source, lambda: self.writing.reduce_fcurves(self.fcurves(obj),
-                                                                                           frames))
+        copy, _, seconds = self.on_a_copy(obj, source, lambda: self.naive_keys(obj, frames))
         row = self.measure(obj, original, first, last, seconds)
         self.restore(obj, source, copy)
         return row
 
     def optimal(self, obj, first, last, ours, keyposes):
         """The optimal reference: any frames, and frames that keep the key poses (as ours must)."""
-        channels = self.compression.read_channels(obj, first, last)
+        _, channels = self.compression.read_channels(obj, first, last)
         start = time.perf_counter()
-        reference = self.reduce.OptimalReference(channels.values, channels.positions)
+        reference = OptimalReference(channels.values, channels.positions)
         rows = {"seconds": time.perf_counter() - start}
         for bound in BOUNDS:
             kept = [f - first for f in ours[bound]["frames_kept"]]
@@ -338,8 +347,7 @@ def main():
     bpy, user, _ = install_extension()
     names = {"api": "keypose_addon.api", "actions": "keypose_addon.actions",
              "writing": "keypose_addon.writing", "importer": "keypose_addon.importer",
-             "compression": "keypose_addon.compression", "fastsample": "keypose_addon.fastsample",
-             "reduce": "core.reduce"}
+             "compression": "keypose_addon.compression", "sampling": "keypose_addon.sampling"}
     bench = Bench(bpy, {k: importlib.import_module(f"{PACKAGE}.{v}") for k, v in names.items()})
     results = {}
     print(f"Blender {bpy.app.version_string}, numpy {np.__version__}")

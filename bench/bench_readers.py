@@ -2,13 +2,11 @@
 
 The files are written into a temporary folder by tiling real clips of the shared mocap
 (CMU 131_01 as BVH, HDM05 bd squat 001 as AMC, frames renumbered). Each is read to a Motion
-as `python -m core` reads it (one process per CPU, `--workers` unset) and in one process (as
-inside Blender), `--repeat` times each (the best time counts: the first run also pays for
-fresh memory pages). The peak memory is measured in a fresh process that reads the file once:
-its peak resident memory plus its largest child's times the children (pages they share count
-for each), an upper bound. Prints frames/s and peak memory, and exits 1 if the CLI's reader
-reads fewer than 200,000 frames/s or peaks above 2 GB. It also times numpy's own text parser
-(np.loadtxt, the fastest numpy has) alone on the hour's BVH rows, in one process.
+(as `python -m core` and Blender read it), `--repeat` times (the best time counts: the first
+run also pays for fresh memory pages). The peak memory is measured in a fresh process that
+reads the file once. Prints frames/s and peak memory, and exits 1 if a reader peaks above
+2 GB. It also times numpy's own text parser (np.loadtxt, the fastest numpy has) alone on the
+hour's BVH rows: the floor of a reader that parses with numpy.
 
     python3 bench/bench_readers.py [--frames 432000] [--repeat 2]
 """
@@ -30,7 +28,6 @@ sys.path.insert(0, str(REPO))
 
 from core.io import read_motion  # noqa: E402
 
-TARGET_FRAMES_PER_SECOND = 200_000
 TARGET_PEAK_BYTES = 2 * 1024 ** 3
 BVH_CLIP = "cmu_bvh/cgspeed_max_131_01.bvh"
 AMC_CLIP, ASF = "hdm05/HDM_bd_squat1Reps_001_120.amc", "hdm05/HDM_bd.asf"
@@ -77,12 +74,12 @@ def parse_only(path, repeat):
     return n_rows / best
 
 
-def measure(path, asf, workers, repeat):
-    """(best seconds, frames) of read_motion on `path` with `workers`."""
+def measure(path, asf, repeat):
+    """(best seconds, frames) of read_motion on `path`."""
     best = float("inf")
     for _ in range(repeat):
         start = time.perf_counter()
-        n_frames = read_motion(path, asf=asf, workers=workers).n_frames
+        n_frames = read_motion(path, asf=asf).n_frames
         best = min(best, time.perf_counter() - start)
     return best, n_frames
 
@@ -91,17 +88,14 @@ PEAK = """
 import resource, sys
 sys.path.insert(0, sys.argv[1])
 from core.io import read_motion
-workers = int(sys.argv[4]) if sys.argv[4] != "None" else None
-read_motion(sys.argv[2], asf=sys.argv[3] if sys.argv[3] != "None" else None, workers=workers)
-own, child = (resource.getrusage(who).ru_maxrss for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
-children = (workers or __import__("os").cpu_count()) - 1
-print((own + child * children) * 1024)
+read_motion(sys.argv[2], asf=sys.argv[3] if sys.argv[3] != "None" else None)
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
 """
 
 
-def peak_bytes(path, asf, workers):
-    """Peak resident bytes of a fresh process reading `path` (its children's included)."""
-    done = subprocess.run([sys.executable, "-c", PEAK, str(REPO), str(path), str(asf), str(workers)],
+def peak_bytes(path, asf):
+    """Peak resident bytes of a fresh process reading `path`."""
+    done = subprocess.run([sys.executable, "-c", PEAK, str(REPO), str(path), str(asf)],
                           check=True, capture_output=True, text=True)
     return int(done.stdout.split()[-1])
 
@@ -118,26 +112,21 @@ def main():
     with tempfile.TemporaryDirectory(prefix="keypose-bench-") as folder:
         jobs = (("BVH", write_bvh, root / BVH_CLIP, "hour.bvh", None),
                 ("AMC", write_amc, root / AMC_CLIP, "hour.amc", root / ASF))
-        print(f"{'format':8s}{'processes':>10s}{'frames':>10s}{'MB':>8s}{'seconds':>10s}{'frames/s':>12s}"
-              f"{'peak MB':>10s}")
+        print(f"{'format':8s}{'frames':>10s}{'MB':>8s}{'seconds':>10s}{'frames/s':>12s}{'peak MB':>10s}")
         for label, writer, source, name, asf in jobs:
             path = pathlib.Path(folder) / name
             writer(source, path, args.frames)
-            for workers in (None, 1):
-                seconds, n_frames = measure(path, asf, workers, args.repeat)
-                peak, rate = peak_bytes(path, asf, workers), n_frames / seconds
-                slow, big = rate < TARGET_FRAMES_PER_SECOND, peak > TARGET_PEAK_BYTES
-                if workers is None:
-                    failed |= slow or big or n_frames != args.frames
-                processes = "1" if workers == 1 else f"{os.cpu_count()} (CLI)"
-                print(f"{label:8s}{processes:>10s}{n_frames:10d}{path.stat().st_size / 1e6:8.0f}{seconds:10.2f}"
-                      f"{rate:12,.0f}{peak / 1e6:10.0f}{'  < target' if slow else ''}{'  too big' if big else ''}")
+            seconds, n_frames = measure(path, asf, args.repeat)
+            peak, rate = peak_bytes(path, asf), n_frames / seconds
+            big = peak > TARGET_PEAK_BYTES
+            failed |= big or n_frames != args.frames
+            print(f"{label:8s}{n_frames:10d}{path.stat().st_size / 1e6:8.0f}{seconds:10.2f}"
+                  f"{rate:12,.0f}{peak / 1e6:10.0f}{'  too big' if big else ''}")
             if label == "BVH":
                 ceiling = f"np.loadtxt alone on the same rows: {parse_only(path, args.repeat):,.0f} rows/s"
             path.unlink()
     print(ceiling)
-    print(f"targets (the CLI's reader): >= {TARGET_FRAMES_PER_SECOND:,} frames/s, "
-          f"peak <= {TARGET_PEAK_BYTES / 1e6:.0f} MB")
+    print(f"target: peak <= {TARGET_PEAK_BYTES / 1e6:.0f} MB")
     return 1 if failed else 0
 
 

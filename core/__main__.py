@@ -12,11 +12,10 @@ from pathlib import Path
 import numpy as np
 
 from . import report
-from .detectors import DEFAULT_METHOD, DETECTORS, detect
+from .detectors import DEFAULT_METHOD, DETECTORS, detect, given_params, param_help, params_by_name
 from .errors import KeyposeError
 from .evaluate import evaluate_dir, format_table, table_sections
 from .io import read_motion
-from .memory import small_pages
 
 
 def _add_input(p):
@@ -24,34 +23,19 @@ def _add_input(p):
     p.add_argument("--asf", help="the ASF skeleton of an AMC file")
     p.add_argument("--units", type=float, help="metres per file unit (default: detected)")
     p.add_argument("--fps", type=float, help="frame rate of an AMC file (default 120)")
-    _add_workers(p)
-
-
-def _add_workers(p):
-    p.add_argument("--workers", type=_positive_int, help="processes that read a big file (Linux; default: "
-                   "one per CPU; 1 for batch jobs that already keep every CPU busy)")
-
-
-def _positive_int(text):
-    if not (text.isdigit() and int(text) > 0):
-        raise argparse.ArgumentTypeError(f"expected a whole number > 0, not {text!r}")
-    return int(text)
 
 
 def _read(path, args):
-    return read_motion(path, asf=args.asf, units=args.units, fps=args.fps, workers=args.workers)
+    return read_motion(path, asf=args.asf, units=args.units, fps=args.fps)
 
 
 def _add_params(p):
-    names = sorted({q.name for cls in DETECTORS.values() for q in cls.params})
-    for name in names:
-        helps = {q.description for cls in DETECTORS.values() for q in cls.params if q.name == name}
-        p.add_argument(f"--{name.replace('_', '-')}", dest=name, type=float, help="; ".join(sorted(helps)))
+    for name, owners in params_by_name().items():
+        p.add_argument(f"--{name.replace('_', '-')}", dest=name, type=float, help=param_help(owners))
 
 
 def _params_for(method, args):
-    return {q.name: getattr(args, q.name) for q in DETECTORS[method].params
-            if getattr(args, q.name, None) is not None}
+    return given_params(method, lambda name: getattr(args, name, None))
 
 
 def _parser():
@@ -81,7 +65,6 @@ def _parser():
     r.add_argument("--asf", help="the ASF skeleton of the AMC files")
     r.add_argument("--units", type=float, help="metres per file unit (default: detected)")
     r.add_argument("--fps", type=float, help="frame rate of AMC files (default 120)")
-    _add_workers(r)
     r.add_argument("--method", default=DEFAULT_METHOD, choices=sorted(DETECTORS))
     _add_params(r)
     r.add_argument("--out", required=True, help="the .html to write")
@@ -138,7 +121,6 @@ def _report(args):
     print(f"{args.out}: {len(sections)} motions")
 
 
-@small_pages()
 def main(argv=None):
     args = _parser().parse_args(argv)
     try:

@@ -63,7 +63,7 @@ def keypose_rig(n_keyposes=6, fps=120.0, seed=0, swing_s=0.9, rest_s=0.8):
     bump = np.where(active, 0.5 - 0.5 * np.cos(2 * np.pi * phase / swing_s), 0.0)
     euler = bump[:, None, None] * extremes[np.clip(k, 0, len(extremes) - 1)]
     truth = np.round((rest_s + np.arange(n_keyposes) * cycle + swing_s / 2) * fps).astype(int)
-    local = euler_matrix(euler, "XYZ")
+    local = euler_matrix(euler, "ZYX")  # Rx @ Ry @ Rz
     sway = 0.02 * np.sin(2 * np.pi * t / t[-1])
     root = rest_heads[0] + np.stack([sway, np.zeros_like(t), np.zeros_like(t)], axis=1)
     return Rig(names, parents, rest_heads, rest_tails, root, local, float(fps),

@@ -1,10 +1,10 @@
 """Array work split over a thread per CPU.
 
 numpy lets go of the GIL inside its loops, so the chunks of one array computation (forward
-kinematics of a long take, a few thousand frames a chunk) run on every core at once in threads:
-inside Blender too, where forking the process is no option. At most MAX_THREADS, as each holds
-its chunk's temporaries; the environment variable KEYPOSE_THREADS sets the number (1 for a
-batch job that already runs a clip per CPU).
+kinematics of a long take, a few thousand frames a chunk) run on every core at once in threads,
+inside Blender too; each chunk is computed as it would be alone, so the results are those of one
+thread. At most MAX_THREADS, as each holds its chunk's temporaries; the environment variable
+KEYPOSE_THREADS sets the number (1 for a batch job that already runs a clip per CPU).
 """
 
 import contextlib
@@ -12,7 +12,6 @@ import os
 from concurrent.futures import ThreadPoolExecutor
 
 from .errors import ParameterError
-from .memory import give_back
 
 MAX_THREADS = 8  # beyond this the GIL gives little more speed, and each thread holds its temporaries
 THREADS_VARIABLE = "KEYPOSE_THREADS"
@@ -41,10 +40,10 @@ def thread_map(task, items):
     thread). The first exception a task raises is raised here, once the tasks started have
     finished."""
     items = list(items)
-    workers = min(thread_count(), len(items))
-    if workers < 2:
+    threads = min(thread_count(), len(items))
+    if threads < 2:
         return [task(item) for item in items]
-    with _pool(workers) as pool:
+    with ThreadPoolExecutor(threads, thread_name_prefix="keypose") as pool:
         return list(pool.map(task, items))
 
 
@@ -52,16 +51,5 @@ def thread_map(task, items):
 def background():
     """`submit(task, *args)` -> a future: a thread to run array work in while this one does what
     only it may (Blender's data is the main thread's)."""
-    with _pool(1) as pool:
+    with ThreadPoolExecutor(1, thread_name_prefix="keypose") as pool:
         yield pool.submit
-
-
-@contextlib.contextmanager
-def _pool(workers):
-    """A pool of `workers` threads; once they are done, what their malloc arenas kept of the
-    temporaries goes back to the system."""
-    try:
-        with ThreadPoolExecutor(workers, thread_name_prefix="keypose") as pool:
-            yield pool
-    finally:
-        give_back()

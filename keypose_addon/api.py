@@ -15,11 +15,11 @@ import json
 import bpy
 import numpy as np
 
+from ..core.compress import reduce_animation
+from ..core.contacts import find_contacts
 from ..core.detectors import DEFAULT_METHOD, KeyPoses
 from ..core.detectors import detect as core_detect
 from ..core.errors import KeyposeError, MotionError
-from ..core.memory import small_pages
-from ..core.reduce import find_contacts
 from ..core.skeleton import BODY_POINTS
 from . import compression, fastsample, guards, sampling, writing
 from .actions import action_fcurves, assign_action, copy_without_keys, object_action
@@ -37,7 +37,6 @@ def frame_range(obj, frame_start=None, frame_end=None):
     return int(frame_start), int(frame_end)
 
 
-@small_pages()
 def sample(obj, frame_start=None, frame_end=None, exact=None, progress=None, warnings=None):
     """World positions of `obj`'s bone heads (metres, Z up) as a core Motion.
 
@@ -59,7 +58,6 @@ def sample(obj, frame_start=None, frame_end=None, exact=None, progress=None, war
     return sampling.sample_exact(obj, start, end, progress)
 
 
-@small_pages()
 def detect(obj, method=DEFAULT_METHOD, frame_start=None, frame_end=None, body_map=None, exact=None,
            progress=None, **params):
     """Key poses of `obj`'s motion by `method`, remembered on the armature for `reduce`.
@@ -130,7 +128,6 @@ def stored_keyposes(obj):
     return keyposes
 
 
-@small_pages()
 def reduce(obj, keyposes=None, in_place=False, max_error_cm=None, n_frames=None, ratio=None,
            keep_contacts=False, exact=None, progress=None):
     """Reduce the action to keys on the key poses (and the range's first and last frame).
@@ -140,13 +137,14 @@ def reduce(obj, keyposes=None, in_place=False, max_error_cm=None, n_frames=None,
     of largest error until there are `n_frames` (or `ratio` of the range's frames). Every
     channel is keyed only on the kept frames that it needs, with handles fitted to the
     original. `keep_contacts` keeps the start and end of each foot contact (and, with key poses
-    only, refines the planted foot to core.reduce.CONTACT_ERROR_CM) so feet do not slide.
+    only, refines the planted foot to core.contacts.CONTACT_ERROR_CM) so feet do not slide.
 
     Writes into a copy of the action named `<action>.keyposes` that the armature then plays;
     the original keeps a fake user. `in_place` changes the action itself (keeping a copy until it
     is done: a failure half-way puts the action back as it was). The error is the
     joint-position error of the result against the original on the whole range.
     `keyposes=None` takes those `detect` remembered; `exact` is `sample`'s.
+    Errors are centimetres of the real world (Blender units times the scene's unit scale).
     Returns a dict for reports.
     """
     sampling.require_armature(obj)
@@ -164,19 +162,17 @@ def reduce(obj, keyposes=None, in_place=False, max_error_cm=None, n_frames=None,
     fake_user = action.use_fake_user
     backup = action.copy() if in_place else None  # what a failure half-way puts back: never half-written keys
     try:
-        def measure(frame_start, frame_end):
-            return sample(obj, frame_start, frame_end, exact, progress, warnings)
-
-        def contacts_of(motion):
-            return find_contacts(motion, _body_map(obj))
+        def contacts_of(positions):
+            return find_contacts(sampling.motion_of(obj, positions), body_map(obj))
 
         def written(fcurves):
             return fcurves if in_place else _copy_action(obj, action, slot, fcurves, first, last)
 
-        kept, errors, contacts = compression.reduce_action(
-            obj, first, last, keyposes.frames, measure, max_error_cm, n_frames,
-            contacts_of if keep_contacts else None, play_original=exact is True, warnings=warnings,
-            written=written)
+        animation = compression.ActionAnimation(
+            obj, first, last, lambda start, end: sample(obj, start, end, exact, progress, warnings), written)
+        result = reduce_animation(animation, keyposes.frames, max_error_cm, n_frames,
+                                  contacts_of if keep_contacts else None, play_original=exact is True,
+                                  warnings=warnings, frame_start=first)
     except BaseException:
         if in_place:
             _put_back(action, backup)
@@ -191,10 +187,11 @@ def reduce(obj, keyposes=None, in_place=False, max_error_cm=None, n_frames=None,
     reduced = object_action(obj)[0]
     if backup is not None:
         bpy.data.actions.remove(backup)
+    errors, contacts = result.errors_cm, result.contacts
     mean_cm, max_cm = float(errors.mean(dtype=np.float64)), float(errors.max())
     report = {
         "object": obj.name, "action": reduced.name, "source_action": action.name,
-        "frames_kept": [first + f for f in kept], "keys_before": keys_before,
+        "frames_kept": [first + f for f in result.frames], "keys_before": keys_before,
         "keys_after": writing.key_count(action_fcurves(*object_action(obj))),
         "mean_error_cm": mean_cm, "max_error_cm": max_cm, "max_error_bound_cm": max_error_cm,
         "contacts": [{"point": c.point, "start": first + c.start, "end": first + c.end} for c in contacts],
@@ -221,8 +218,8 @@ def _frame_target(max_error_cm, n_frames, ratio, keyposes):
     return None if n_frames is None else int(n_frames)
 
 
-def _body_map(obj):
-    """The body-point overrides set on the armature."""
+def body_map(obj):
+    """The body-point overrides set on the armature ({body point: bone name})."""
     mapping = obj.keypose.mapping
     return {p: getattr(mapping, p) for p in BODY_POINTS if getattr(mapping, p)}
 

@@ -1,58 +1,70 @@
-"""The Blender side of compression: an action's F-curves as the channels of a core `Reduction`,
-and the reduction written back as keys.
+"""The Blender side of compression: an action's F-curves as a core `compress.Animation`.
 
 Every animated F-curve is a channel, sampled on every frame of the range and made continuous
-(`writing.continuous_samples`). The rig model is the fast sampler's `ArmatureModel`; where it
+(`sampling.continuous_samples`). The rig model is the fast sampler's `ArmatureModel`; where it
 is not exact for the rig (constraints, drivers ...) the reduction estimates the error from the
-channels, and the measurement after writing (`api.reduce`) has the last word.
+channels, and the measurement after writing (by playing the action) has the last word.
 
 How far a channel moves a joint (its sensitivity, metres per unit) comes from the rest pose:
 a bone's rotation or scale moves the joints below it by at most its reach (the farthest bone
 head below it, or its own tail), a quaternion component twice that (a change d of a unit
 quaternion turns it by up to 2d radians), a location moves the bone and those below it one to
 one. The armature object's own transforms move every joint. All of it times the object's scale.
+Lengths are metres of the real world: Blender units times the scene's unit scale.
 """
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import bpy
 import numpy as np
 
-from ..core.metrics import joint_errors_cm
-from ..core.motion import Motion
+from ..core.compress import Animation, Channels
 from ..core.posefk import BONE_PROPS, OBJECT_PROPS, PROP_SIZES
-from ..core.reduce import (
-    CHANNEL_SHARE,
-    CONTACT_ERROR_CM,
-    DEFAULT_TOLERANCE_CM,
-    Reduction,
-    contact_bound,
-    contact_pins,
-)
-from ..core.threads import background
-from . import fastsample, writing
+from . import fastsample, sampling, writing
 from .actions import action_fcurves, object_action
 from .sampling import bone_hierarchy
 
-MODEL_MARGIN = 0.01  # the model aims this much (relative) under a bound, for float32 keys
-MAX_MEASURED_ROUNDS = 50  # rounds of write, measure, key more: each only adds keys, so it ends
-MEASURE_WINDOW = 65_536  # frames posed and measured at a time (an hour is 432,000)
-STORED_POSES = 100_000  # frames up to which the original poses are kept (float32, 37 MB on 31 bones)
+
+class ActionAnimation(Animation):
+    """The action animating `obj` on scene frames frame_start..frame_end, for `compress`.
+
+    `measure(first, last)` plays it as `sample(obj, scene first, scene last)` does (a Motion);
+    the first `write_keys` writes into the F-curves `written(F-curves read)` gives (a copy of
+    the action, or the ones read), so the original is played until then."""
+
+    def __init__(self, obj, frame_start, frame_end, sample, written=None):
+        self.obj, self.frame_start, self.frame_end = obj, frame_start, frame_end
+        self.sample, self.written = sample, written
+        self.scale = unit_scale()
+        self.fcurves = None  # the F-curves read, then those written
+
+    def read_channels(self):
+        self.fcurves, channels = read_channels(self.obj, self.frame_start, self.frame_end)
+        return channels
+
+    def write_keys(self, reduction):
+        """Key every channel as the reduction has it: its kept frames, FREE fitted handles."""
+        if self.written is not None:
+            self.fcurves, self.written = self.written(self.fcurves), None
+        offset = np.array([self.frame_start, 0.0])
+        for c, fc in enumerate(self.fcurves):
+            frames, values, left, right = reduction.channel_keys(c)
+            writing.rekey(fc, frames + self.frame_start, values, 'BEZIER', 'FREE',
+                          handles=(left + offset, right + offset))
+
+    def measure(self, first, last):
+        positions = self.sample(self.frame_start + first, self.frame_start + last).positions
+        return positions if self.scale == 1.0 else positions * self.scale
 
 
-@dataclass
-class Channels:
-    fcurves: list  # C animated F-curves
-    keys: list  # their posefk channel keys (None: moves no bone head, or not in the model)
-    values: np.ndarray  # (T, C) on every frame of the range, continuous
-    sensitivity: np.ndarray  # (C,) metres per unit
-    influence: np.ndarray  # (J, C) bool: the channels that move each joint (bone_hierarchy order)
-    positions: object  # positions(values (N, C), rows (N,)) -> (N, J, 3), None without a model
-    not_exact: str | None  # why the fast model is not exact for the rig (None if it is)
+def unit_scale():
+    """Metres of the real world per Blender unit: the scene's unit scale."""
+    return float(bpy.context.scene.unit_settings.scale_length)
 
 
 def read_channels(obj, frame_start, frame_end):
-    """The channels of the action that animates `obj`, on frames frame_start..frame_end."""
+    """(the animated F-curves, their core `Channels`) of the action that animates `obj`, on
+    frames frame_start..frame_end, in metres of the real world."""
     action, slot = object_action(obj)
     fcurves = [fc for fc in action_fcurves(action, slot) if len(fc.keyframe_points)]
     try:
@@ -63,11 +75,12 @@ def read_channels(obj, frame_start, frame_end):
     keys = [channel_key(fc) for fc in fcurves]
     if model is not None:
         keys = [k if k in modelled else None for k in keys]
-    values = writing.continuous_samples(fcurves, np.arange(frame_start, frame_end + 1, dtype=np.float64),
-                                        dtype=np.float32)  # as Blender keeps them
+    values = sampling.continuous_samples(fcurves, np.arange(frame_start, frame_end + 1, dtype=np.float64),
+                                         dtype=np.float32)  # as Blender keeps them
+    scale = unit_scale()
     sensitivity, influence = _reach(obj, keys)
-    positions = None if model is None else _poser(model, keys)
-    return Channels(fcurves, keys, values, sensitivity, influence, positions, not_exact)
+    positions = None if model is None else _poser(model, keys, scale)
+    return fcurves, Channels(values, sensitivity * scale, influence, positions, not_exact)
 
 
 def channel_key(fc):
@@ -83,14 +96,17 @@ def channel_key(fc):
     return None
 
 
-def _poser(model, keys):
+def _poser(model, keys, scale):
     columns = [(i, k) for i, k in enumerate(keys) if k is not None]
 
     def positions(values, rows):
         posed = model
         if model.object_parent.ndim == 3:  # a moving parent: its matrices on these frames
             posed = replace(model, object_parent=model.object_parent[rows])
-        return posed.positions({k: values[:, i] for i, k in columns}, n_frames=len(values))
+        moved = posed.positions({k: values[:, i] for i, k in columns}, n_frames=len(values))
+        if scale != 1.0:
+            moved *= scale
+        return moved
 
     return positions
 
@@ -129,129 +145,3 @@ def _reach(obj, keys):
                                   else lever)
         influence[:, c] = moved
     return sensitivity, influence
-
-
-def write(channels, reduction, frame_start):
-    """Key every channel as the reduction has it: its kept frames, FREE fitted handles."""
-    offset = np.array([frame_start, 0.0])
-    for c, fc in enumerate(channels.fcurves):
-        frames, values, left, right = reduction.channel_keys(c)
-        handles = (left + offset, right + offset)
-        writing.rekey(fc, frames + frame_start, values, 'BEZIER', 'FREE', handles=handles)
-
-
-def reduce_action(obj, frame_start, frame_end, frames, measure, max_error_cm=None, n_frames=None,
-                  contacts_of=None, play_original=False, warnings=None, written=None):
-    """Reduce the action animating `obj` on frame_start..frame_end: (the kept frames (indices
-    into the range), the joint errors in cm (T, J) of the result as `measure(first, last)`
-    samples it, against the original, the contacts). The keys go to `written(F-curves read)`,
-    the F-curves to write in their place (default: those read, in place), called once the
-    original is read.
-
-    `frames` (indices into the range) are kept, and the starts and ends of the contacts that
-    `contacts_of(original Motion)` finds are pinned. With `max_error_cm` the frames are
-    refined until the model's error is within the bound, each channel keeps only the keys it
-    needs within it, and then the written action is measured and keyed more until the measured
-    error is within it too. With `n_frames` the frames of largest error are kept until there
-    are that many. Without either, the contacts are refined to CONTACT_ERROR_CM on their foot.
-    Channels thinned without a bound stay within DEFAULT_TOLERANCE_CM of the error they had
-    with a key on every kept frame. The original is the model's where that is exact (it poses
-    the rig as Blender does), else (or with `play_original`) what `measure()` samples now.
-    An hour of mocap fits in memory: values, curves and positions are float32, as Blender keeps
-    them, and the result is measured a window of frames at a time.
-    """
-    warnings = [] if warnings is None else warnings
-    channels = read_channels(obj, frame_start, frame_end)
-    if channels.not_exact:
-        warnings.append(f"the error is estimated from the channels while refining ({channels.not_exact}); "
-                        "the bound is checked by playing the result")
-    # the original's poses: played, or posed by the model, kept unless the take is so long
-    # that they had better be posed again where needed
-    if channels.not_exact or play_original:
-        original = measure(frame_start, frame_end).positions.astype(np.float32)
-    else:
-        original = _model_positions(channels) if len(channels.values) <= STORED_POSES else None
-    contacts = []
-    if contacts_of:
-        contacts = contacts_of(_motion(obj, _model_positions(channels) if original is None else original))
-    if written is not None:
-        channels = replace(channels, fcurves=written(channels.fcurves))
-    reduction = Reduction(channels.values, channels.positions, frames, channels.sensitivity,
-                          channels.influence, pins=contact_pins(contacts),
-                          original=None if channels.positions is None else original)
-
-    def original_at(rows):
-        return channels.positions(channels.values[rows], rows) if original is None else original[rows]
-    if max_error_cm is not None:
-        bound = np.asarray(float(max_error_cm))
-        tolerance = CHANNEL_SHARE * float(max_error_cm)
-    elif contacts and n_frames is None:
-        bound = contact_bound(contacts, *reduction.errors_cm.shape, CONTACT_ERROR_CM)
-        tolerance = DEFAULT_TOLERANCE_CM
-    else:
-        bound, tolerance = None, DEFAULT_TOLERANCE_CM
-    if n_frames is not None:
-        reduction.grow_to(n_frames)
-    if bound is not None:
-        reduction.refine(bound * (1.0 - MODEL_MARGIN))
-    reduction.thin(tolerance, None if bound is None else bound * (1.0 - MODEL_MARGIN))
-    write(channels, reduction, frame_start)
-    kept = reduction.frames
-    if bound is None:
-        del reduction  # its curves and errors, freed before the take is measured
-        return kept, _measured_errors(measure, original_at, len(channels.values), frame_start), contacts
-    return *_meet_bound(channels, reduction, measure, original_at, bound, frame_start, warnings), contacts
-
-
-def _meet_bound(channels, reduction, measure, original_at, bound, frame_start, warnings):
-    """Measure the written action, key more where it is over the bound, until it is within:
-    (kept frames, measured errors (T, J) in cm)."""
-    n = len(channels.values)
-    errors = _measured_errors(measure, original_at, n, frame_start)
-    for _ in range(MAX_MEASURED_ROUNDS):
-        if (errors <= bound).all():
-            break
-        if not reduction.fix(errors, bound):
-            worst = frame_start + int(np.argmax((errors - bound).max(axis=1)))
-            warnings.append(f"the error bound cannot be met on frame {worst}, even with every channel "
-                            "keyed there")
-            break
-        write(channels, reduction, frame_start)
-        errors = _measured_errors(measure, original_at, n, frame_start)
-    return reduction.frames, errors
-
-
-def _measured_errors(measure, original_at, n_frames, frame_start):
-    """(T, J) cm of what `measure(first, last)` samples against `original_at(rows)` (N, J, 3).
-    The original is posed in a thread of its own while `measure` reads the action."""
-    with background() as submit:
-        def window(rows):
-            original = submit(original_at, rows)
-            played = measure(frame_start + rows[0], frame_start + rows[-1]).positions
-            return joint_errors_cm(original.result(), played)
-        return _by_window(n_frames, window)
-
-
-def _model_positions(channels):
-    """(T, J, 3): what the model poses from the channels."""
-    return _by_window(len(channels.values), lambda rows: channels.positions(channels.values[rows], rows))
-
-
-def _by_window(n_frames, compute):
-    """float32 (T, ...) filled from `compute(rows)` a window of MEASURE_WINDOW frames at a time."""
-    out = None
-    for lo in range(0, n_frames, MEASURE_WINDOW):
-        rows = np.arange(lo, min(n_frames, lo + MEASURE_WINDOW))
-        part = compute(rows)
-        if out is None:
-            out = np.empty((n_frames,) + part.shape[1:], dtype=np.float32)
-        out[rows] = part
-    return out
-
-
-def _motion(obj, positions):
-    """A Motion of the armature's bones at `positions` (the scene's frame rate)."""
-    names, parents = bone_hierarchy(obj)
-    scene = bpy.context.scene
-    action, _ = object_action(obj)
-    return Motion(positions, names, parents, scene.render.fps / scene.render.fps_base, f"{obj.name}/{action.name}")

@@ -1,5 +1,5 @@
 """The fast sampler: the action's F-curves evaluated for all frames at once and the armature's
-forward kinematics in numpy (core/posefk.py), instead of `frame_set` per frame.
+forward kinematics in numpy (core/fcurves.py, core/posefk.py), instead of `frame_set` per frame.
 
 It is exact only where Blender's evaluation is the action alone. `exact_reason` says what else
 would move the bones (constraints, drivers, the NLA, F-curve modifiers, parenting to a bone ...);
@@ -9,27 +9,17 @@ then the caller plays the scene frame by frame instead.
     positions = model.positions(channels)            # (T, J, 3), as sampling.sample_exact
 """
 
-import ctypes
 import re
 
 import bpy
 import numpy as np
 
 from ..core.errors import MotionError
-from ..core.motion import Motion
-from ..core.posefk import (
-    BONE_PROPS,
-    OBJECT_PROPS,
-    PROP_SIZES,
-    ArmatureModel,
-    FCurveKeys,
-    TimeMaps,
-    on_every_key,
-)
+from ..core.fcurves import TimeMaps, on_every_key
+from ..core.posefk import BONE_PROPS, OBJECT_PROPS, PROP_SIZES, ArmatureModel
 from .actions import SLOTTED, action_fcurves, object_action
-from .sampling import MAX_FRAMES, bone_hierarchy, require_armature
+from .sampling import bone_hierarchy, motion_of, read_co, read_keys, require_armature, require_frame_range
 
-CO_OFFSET = 12  # bytes from a BezTriple to its key, vec[1]: after the left handle, vec[0] (3 floats)
 BONE_PATH = re.compile(r'^pose\.bones\["((?:[^"\\]|\\.)*)"\](.*)$')
 
 
@@ -53,11 +43,7 @@ def exact_reason(obj, frame_start, frame_end):
 def sample_fast(obj, frame_start, frame_end):
     """The Motion `sampling.sample_exact` gives, computed from the action; raises NotExact."""
     model, channels = armature_model(obj, frame_start, frame_end)
-    positions = model.positions(channels, n_frames=frame_end - frame_start + 1)
-    action, _ = object_action(obj)
-    source = f"{obj.name}/{action.name}" if action else obj.name
-    scene = bpy.context.scene
-    return Motion(positions, model.names, model.parents, scene.render.fps / scene.render.fps_base, source)
+    return motion_of(obj, model.positions(channels, n_frames=frame_end - frame_start + 1))
 
 
 def armature_model(obj, frame_start, frame_end, evaluate=True):
@@ -68,11 +54,7 @@ def armature_model(obj, frame_start, frame_end, evaluate=True):
     Raises NotExact when Blender's result would depend on more than the action.
     """
     require_armature(obj)
-    if frame_end < frame_start:
-        raise MotionError(f"{obj.name}: empty frame range {frame_start}..{frame_end}")
-    if frame_end - frame_start >= MAX_FRAMES:
-        raise MotionError(f"{obj.name}: frames {frame_start}..{frame_end} are more than {MAX_FRAMES} "
-                          "frames; give a shorter frame range")
+    require_frame_range(obj, frame_start, frame_end)
     _check_scene(obj)
     _check_armature(obj)
     frames = np.arange(frame_start, frame_end + 1, dtype=np.float64)
@@ -214,81 +196,6 @@ def _channel(obj, ob, fc, bone_names):
         return None, path, index
     whose = "" if ob is obj else f" of {ob.name!r}"
     raise NotExact(obj, f"the action animates {path!r}{whose}, which the fast sampler does not model")
-
-
-def read_keys(fc, frames=None, co=None):
-    """An F-curve's keys as arrays (foreach_get; `co` if read already); handles and
-    interpolation only when `frames` (None: always) fall between keys or beyond them with
-    linear extrapolation."""
-    points = fc.keyframe_points
-    keys = FCurveKeys(read_co(fc) if co is None else co, fc.extrapolation)
-    if frames is not None and not keys.needs_details(frames):
-        return keys
-    details = {}
-    for name in ("handle_left", "handle_right"):
-        buf = np.empty(2 * len(points), dtype=np.float32)
-        points.foreach_get(name, buf)
-        details[name] = buf.reshape(-1, 2).astype(np.float64)
-    ipo = np.empty(len(points), dtype=np.int32)
-    points.foreach_get("interpolation", ipo)
-    return FCurveKeys(keys.co, fc.extrapolation, interpolation=ipo, **details)
-
-
-def read_co(fc):
-    """(K, 2) the F-curve's keys as [frame, value], float32 as Blender keeps them (an hour's
-    keys are 3.5 MB a curve): copied from the keys' own memory where its layout checks out
-    (`_co_in_place`), else with foreach_get, which goes through RNA key by key (twice as slow
-    on mocap, where reading the keys is a third of sampling)."""
-    points = fc.keyframe_points
-    co = _co_in_place(points)
-    if co is None:
-        co = np.empty(2 * len(points), dtype=np.float32)
-        points.foreach_get("co", co)
-        co = co.reshape(-1, 2)
-    return co
-
-
-def _co_in_place(points):
-    """A copy of the keys' [frame, value] from Blender's array of BezTriples, or None where it is
-    not laid out as expected: the keys are one stride apart from the first to the last, and
-    the first, second, middle and last read there are what RNA gives."""
-    n = len(points)
-    if n < 2:
-        return None
-    checked = (0, 1, n // 2, n - 1)
-    keys = [points[i] for i in checked]
-    start = keys[0].as_pointer()
-    stride = keys[1].as_pointer() - start
-    if stride < CO_OFFSET + 8 or any(k.as_pointer() - start != i * stride for i, k in zip(checked, keys, strict=True)):
-        return None
-    memory = (ctypes.c_char * (stride * (n - 1) + CO_OFFSET + 8)).from_address(start)
-    co = np.ndarray((n, 2), np.float32, buffer=memory, offset=CO_OFFSET, strides=(stride, 4))
-    if any(co[i].tolist() != list(k.co) for i, k in zip(checked, keys, strict=True)):
-        return None
-    return co.copy()
-
-
-def evaluate(fc, frames):
-    """An F-curve's values (T,) at `frames` (see evaluate_many)."""
-    return next(evaluate_many([fc], frames))
-
-
-def evaluate_many(fcurves, frames):
-    """Yields the values (T,) of each F-curve at `frames`: in bulk where Blender's evaluation is
-    modelled (curves keyed alike share the work), else with `FCurve.evaluate` per frame
-    (modifiers, easing, baked samples). One curve's keys are in memory at a time."""
-    frames = np.asarray(frames, dtype=np.float64)
-    maps = TimeMaps(frames)
-    for fc in fcurves:
-        co = None if len(fc.modifiers) or len(fc.sampled_points) else read_co(fc)
-        if co is not None and on_every_key(co[:, 0], frames):
-            yield co[:, 1].astype(np.float64)
-            continue
-        keys = None if co is None else read_keys(fc, frames, co)
-        if keys is not None and keys.unsupported() is None:
-            yield maps.values(keys)
-        else:
-            yield np.array([fc.evaluate(float(f)) for f in frames])
 
 
 def _static_values(owner, bone, props):

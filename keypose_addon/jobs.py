@@ -26,7 +26,7 @@ import traceback
 import bpy
 from bpy_extras.wm_utils.progress_report import ProgressReport
 
-from ..core.detectors import DETECTORS
+from ..core.detectors import DETECTORS, given_params, param_help, params_by_name
 from ..core.errors import KeyposeError
 from ..core.io import read_rig
 from ..core.skeleton import BODY_POINTS
@@ -48,8 +48,8 @@ def parser():
     ap.add_argument("--objects", help="comma-separated armatures (default: the imported one, else every "
                                       "armature with an action)")
     ap.add_argument("--method", default=DEFAULT_METHOD, choices=sorted(DETECTORS))
-    for name, helps in sorted(_param_help().items()):
-        ap.add_argument(f"--{name.replace('_', '-')}", dest=name, type=float, help=helps)
+    for name, owners in params_by_name().items():
+        ap.add_argument(f"--{name.replace('_', '-')}", dest=name, type=float, help=param_help(owners))
     ap.add_argument("--map", action="append", default=[], metavar="POINT=BONE",
                     help="body-point override, e.g. hand_l=lhand (repeatable); points: "
                     + ", ".join(BODY_POINTS))
@@ -78,14 +78,6 @@ def parser():
     ap.add_argument("--demo", action="store_true",
                     help="no input: a synthetic performer with 8 key poses, marked and reduced")
     return ap
-
-
-def _param_help():
-    helps = {}
-    for cls in DETECTORS.values():
-        for p in cls.params:
-            helps.setdefault(p.name, set()).add(f"{cls.name}: {p.description} (default {p.default:g})")
-    return {name: "; ".join(sorted(h)) for name, h in helps.items()}
 
 
 def _body_map(pairs):
@@ -187,8 +179,7 @@ def armatures(args, imported):
 def process(obj, args, progress, sections):
     """Detect (and mark, and reduce) on one armature; its report entry (and HTML section, if asked)."""
     start = time.perf_counter()
-    params = {p.name: getattr(args, p.name) for p in DETECTORS[args.method].params
-              if getattr(args, p.name) is not None}
+    params = given_params(args.method, lambda name: getattr(args, name))
     keyposes = api.detect(obj, args.method, args.frame_start, args.frame_end, body_map=_body_map(args.map),
                           progress=progress, **params)
     if args.markers or args.demo:

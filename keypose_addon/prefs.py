@@ -1,10 +1,10 @@
 """Add-on preferences: how the armature is played when it is sampled."""
 
+import bpy
 from bpy.props import EnumProperty
 from bpy.types import AddonPreferences
 
 from . import ADDON_PACKAGE
-from .registration import register_classes, unregister_classes
 
 
 class KEYPOSE_AP_preferences(AddonPreferences):
@@ -32,10 +32,4 @@ def exact_sampling(context):
 
 classes = (KEYPOSE_AP_preferences,)
 
-
-def register():
-    register_classes(classes)
-
-
-def unregister():
-    unregister_classes(classes)
+register, unregister = bpy.utils.register_classes_factory(classes)  # type: ignore[func-returns-value, misc]  # stub says None

@@ -18,9 +18,8 @@ from bpy.props import (
 )
 from bpy.types import PropertyGroup
 
-from ..core.detectors import DEFAULT_METHOD, DETECTORS
+from ..core.detectors import DEFAULT_METHOD, DETECTORS, params_by_name
 from ..core.skeleton import BODY_POINTS
-from .registration import register_classes, unregister_classes
 
 # kept at module level: Blender does not keep a reference to static enum items
 METHOD_ITEMS = [(name, cls.label or name, cls.description) for name, cls in DETECTORS.items()]
@@ -79,11 +78,7 @@ def param_properties():
     Methods that share a name share the property. The operator passes a parameter only when
     it is set, so a method gets its own default otherwise, and the core checks its own range.
     """
-    by_name = {}
-    for cls in DETECTORS.values():
-        for p in cls.params:
-            by_name.setdefault(p.name, []).append(p)
-    return {name: _param_property(params, name) for name, params in by_name.items()}
+    return {name: _param_property([p for _, p in owners], name) for name, owners in params_by_name().items()}
 
 
 def method_param(method, name):
@@ -160,8 +155,11 @@ KEYPOSE_PG_scene.__annotations__.update(reduce_properties())
 classes = (KEYPOSE_PG_mapping, KEYPOSE_PG_keypose, KEYPOSE_PG_object, KEYPOSE_PG_scene)
 
 
+_register_classes, _unregister_classes = bpy.utils.register_classes_factory(classes)  # type: ignore[func-returns-value, misc]  # stub says None
+
+
 def register():
-    register_classes(classes)
+    _register_classes()
     bpy.types.Scene.keypose = PointerProperty(type=KEYPOSE_PG_scene)
     bpy.types.Object.keypose = PointerProperty(type=KEYPOSE_PG_object)
 
@@ -169,4 +167,4 @@ def register():
 def unregister():
     del bpy.types.Object.keypose
     del bpy.types.Scene.keypose
-    unregister_classes(classes)
+    _unregister_classes()

@@ -1,14 +1,18 @@
-"""Blender data in: the world positions of an armature's bone heads over a frame range.
+"""Blender data in: the world positions of an armature's bone heads over a frame range, and
+the keys and values of F-curves.
 
 The exact way: `scene.frame_set` per frame, so constraints, drivers and the NLA act as they do
 on screen, then read every pose bone's head (armature space) and apply the object's world
-matrix. Positions are metres and Z up because Blender's are (a unit scale is the user's own).
+matrix (`fastsample` is the fast way). Positions are Blender units, Z up. F-curves are read in
+bulk (`foreach_get`) and evaluated in numpy where Blender's evaluation is modelled
+(core/fcurves.py), else with `FCurve.evaluate`.
 """
 
 import bpy
 import numpy as np
 
 from ..core.errors import MotionError
+from ..core.fcurves import FCurveKeys, TimeMaps, on_every_key
 from ..core.motion import Motion
 from .actions import object_action
 
@@ -19,6 +23,25 @@ def require_armature(obj):
     if obj is None or obj.type != 'ARMATURE':
         name = "nothing" if obj is None else f"{obj.name!r} ({obj.type.lower()})"
         raise MotionError(f"key poses need an armature; the object is {name}")
+
+
+def require_frame_range(obj, frame_start, frame_end):
+    """A MotionError naming `obj` when frame_start..frame_end is empty or longer than MAX_FRAMES."""
+    if frame_end < frame_start:
+        raise MotionError(f"{obj.name}: empty frame range {frame_start}..{frame_end}")
+    if frame_end - frame_start >= MAX_FRAMES:
+        raise MotionError(f"{obj.name}: frames {frame_start}..{frame_end} are more than {MAX_FRAMES} "
+                          "frames; give a shorter frame range")
+
+
+def motion_of(obj, positions):
+    """A Motion of `obj`'s bones (bone_hierarchy order) at `positions` (T, J, 3), at the scene's
+    frame rate, named after the object and its action."""
+    names, parents = bone_hierarchy(obj)
+    action, _ = object_action(obj)
+    source = f"{obj.name}/{action.name}" if action else obj.name
+    render = bpy.context.scene.render
+    return Motion(positions, names, parents, render.fps / render.fps_base, source)
 
 
 def bone_hierarchy(obj):
@@ -54,12 +77,8 @@ def sample_exact(obj, frame_start, frame_end, progress=None):
     scene = bpy.context.scene
     if scene.objects.get(obj.name) != obj:
         raise MotionError(f"{obj.name} is not in the scene {scene.name!r}, so it cannot be played")
-    if frame_end < frame_start:
-        raise MotionError(f"{obj.name}: empty frame range {frame_start}..{frame_end}")
-    if frame_end - frame_start >= MAX_FRAMES:
-        raise MotionError(f"{obj.name}: frames {frame_start}..{frame_end} are more than {MAX_FRAMES} "
-                          "frames; give a shorter frame range")
-    names, parents = bone_hierarchy(obj)
+    require_frame_range(obj, frame_start, frame_end)
+    names, _ = bone_hierarchy(obj)
     if not names:
         raise MotionError(f"{obj.name}: the armature has no bones")
     pose_bones = obj.pose.bones
@@ -84,6 +103,95 @@ def sample_exact(obj, frame_start, frame_end, progress=None):
         scene.frame_set(restore[0], subframe=restore[1])
         if progress:
             progress.leave_substeps()
-    action, _ = object_action(obj)
-    source = f"{obj.name}/{action.name}" if action else obj.name
-    return Motion(positions, names, parents, scene.render.fps / scene.render.fps_base, source)
+    return motion_of(obj, positions)
+
+
+def read_keys(fc, frames=None, co=None):
+    """An F-curve's keys as arrays (foreach_get; `co` if read already); handles and
+    interpolation only when `frames` (None: always) fall between keys or beyond them with
+    linear extrapolation."""
+    points = fc.keyframe_points
+    keys = FCurveKeys(read_co(fc) if co is None else co, fc.extrapolation)
+    if frames is not None and not keys.needs_details(frames):
+        return keys
+    details = {}
+    for name in ("handle_left", "handle_right"):
+        buf = np.empty(2 * len(points), dtype=np.float32)
+        points.foreach_get(name, buf)
+        details[name] = buf.reshape(-1, 2).astype(np.float64)
+    ipo = np.empty(len(points), dtype=np.int32)
+    points.foreach_get("interpolation", ipo)
+    return FCurveKeys(keys.co, fc.extrapolation, interpolation=ipo, **details)
+
+
+def read_co(fc):
+    """(K, 2) the F-curve's keys as [frame, value], float32 as Blender keeps them (an hour's
+    keys are 3.5 MB a curve), in one foreach_get."""
+    points = fc.keyframe_points
+    co = np.empty(2 * len(points), dtype=np.float32)
+    points.foreach_get("co", co)
+    return co.reshape(-1, 2)
+
+
+def evaluate(fc, frames):
+    """An F-curve's values (T,) at `frames` (see evaluate_many)."""
+    return next(evaluate_many([fc], frames))
+
+
+def evaluate_many(fcurves, frames):
+    """Yields the values (T,) of each F-curve at `frames`: in bulk where Blender's evaluation is
+    modelled (curves keyed alike share the work), else with `FCurve.evaluate` per frame
+    (modifiers, easing, baked samples). One curve's keys are in memory at a time."""
+    frames = np.asarray(frames, dtype=np.float64)
+    maps = TimeMaps(frames)
+    for fc in fcurves:
+        co = None if len(fc.modifiers) or len(fc.sampled_points) else read_co(fc)
+        if co is not None and on_every_key(co[:, 0], frames):
+            yield co[:, 1].astype(np.float64)
+            continue
+        keys = None if co is None else read_keys(fc, frames, co)
+        if keys is not None and keys.unsupported() is None:
+            yield maps.values(keys)
+        else:
+            yield np.array([fc.evaluate(float(f)) for f in frames])
+
+
+def continuous_samples(fcurves, frames, dtype=np.float64):
+    """(T, C) the F-curves' values on `frames` (every frame of a range), made continuous so that
+    keys taken from them interpolate the way the original turns. Channel-major in memory (the
+    transpose of a (C, T) array): a channel's frames are contiguous, as a reduction reads them.
+
+    Euler angles are unwrapped (a 360° jump between two frames would otherwise become a slow
+    spin between two keys); each quaternion gets the sign nearest the frame before's, so
+    interpolation takes the short way as the original did. Quaternions are grouped by data
+    path, so an object's own transforms are treated alike.
+    """
+    rows = np.empty((len(fcurves), len(frames)), dtype=dtype)  # a curve per row: written in one pass
+    for i, (fc, curve) in enumerate(zip(fcurves, evaluate_many(fcurves, frames), strict=True)):
+        rows[i] = _unwrap(curve) if fc.data_path.endswith("rotation_euler") else curve
+    for quaternion_rows in _quaternion_rows(fcurves):
+        rows[quaternion_rows] = quaternion_continuity(rows[quaternion_rows].T).T
+    return rows.T
+
+
+def _unwrap(angles):
+    """np.unwrap, which is five times slower than seeing that no step exceeds half a turn (most
+    mocap curves)."""
+    return angles if np.abs(np.diff(angles)).max(initial=0.0) <= np.pi else np.unwrap(angles)
+
+
+def quaternion_continuity(q):
+    """`q` (T, 4) with each quaternion's sign flipped to be nearest the one before it."""
+    dots = np.einsum("ij,ij->i", q[1:], q[:-1])
+    signs = np.cumprod(np.concatenate([[1.0], np.where(dots < 0, -1.0, 1.0)]))
+    return q * signs[:, None]
+
+
+def _quaternion_rows(fcurves):
+    """The positions in `fcurves` of the (w, x, y, z) curves of every quaternion with all four
+    channels animated."""
+    by_path = {}
+    for row, fc in enumerate(fcurves):
+        if fc.data_path.endswith("rotation_quaternion"):
+            by_path.setdefault(fc.data_path, {})[fc.array_index] = row
+    return [[c[i] for i in range(4)] for c in by_path.values() if len(c) == 4]

@@ -9,7 +9,6 @@ recomputes automatic handles, as after any edit).
 import bpy
 import numpy as np
 
-from . import fastsample
 from .actions import object_action
 
 MARKER_PREFIX = "KP "
@@ -98,57 +97,3 @@ def rekey(fcurve, frames, values, interpolation='BEZIER', handle_type='AUTO_CLAM
     for name, buf in keys.items():
         points.foreach_set(name, buf.ravel())
     fcurve.update()  # sorts the kept keys into place and computes the automatic handles
-
-
-def reduce_fcurves(fcurves, frames):
-    """Key every animated F-curve on exactly `frames` (sorted, whole frames), with the values
-    the curves have there now and automatic handles: the naive reduction, which Keypose's own
-    (`compression`) beats with fitted handles and keys only where a channel needs them."""
-    frames = np.asarray(frames, dtype=np.int64)
-    first, last = int(frames[0]), int(frames[-1])
-    animated = [fc for fc in fcurves if len(fc.keyframe_points)]
-    values = continuous_samples(animated, np.arange(first, last + 1))[frames - first]
-    for fc, column in zip(animated, values.T, strict=True):
-        rekey(fc, frames, column)
-
-
-def continuous_samples(fcurves, frames, dtype=np.float64):
-    """(T, C) the F-curves' values on `frames` (every frame of a range), made continuous so that
-    keys taken from them interpolate the way the original turns. Channel-major in memory (the
-    transpose of a (C, T) array): a channel's frames are contiguous, as a reduction reads them.
-
-    Euler angles are unwrapped (a 360° jump between two frames would otherwise become a slow
-    spin between two keys); each quaternion gets the sign nearest the frame before's, so
-    interpolation takes the short way as the original did. Quaternions are grouped by data
-    path, so an object's own transforms are treated alike.
-    """
-    rows = np.empty((len(fcurves), len(frames)), dtype=dtype)  # a curve per row: written in one pass
-    for i, (fc, curve) in enumerate(zip(fcurves, fastsample.evaluate_many(fcurves, frames), strict=True)):
-        rows[i] = _unwrap(curve) if fc.data_path.endswith("rotation_euler") else curve
-    row = {fc.as_pointer(): i for i, fc in enumerate(fcurves)}
-    for quaternion in _quaternion_channels(fcurves):
-        quaternion_rows = [row[fc.as_pointer()] for fc in quaternion]
-        rows[quaternion_rows] = quaternion_continuity(rows[quaternion_rows].T).T
-    return rows.T
-
-
-def _unwrap(angles):
-    """np.unwrap, which is five times slower than seeing that no step exceeds half a turn (most
-    mocap curves)."""
-    return angles if np.abs(np.diff(angles)).max(initial=0.0) <= np.pi else np.unwrap(angles)
-
-
-def quaternion_continuity(q):
-    """`q` (T, 4) with each quaternion's sign flipped to be nearest the one before it."""
-    dots = np.einsum("ij,ij->i", q[1:], q[:-1])
-    signs = np.cumprod(np.concatenate([[1.0], np.where(dots < 0, -1.0, 1.0)]))
-    return q * signs[:, None]
-
-
-def _quaternion_channels(fcurves):
-    """The (w, x, y, z) F-curves of every quaternion with all four channels animated."""
-    by_path = {}
-    for fc in fcurves:
-        if fc.data_path.endswith("rotation_quaternion"):
-            by_path.setdefault(fc.data_path, {})[fc.array_index] = fc
-    return [tuple(c[i] for i in range(4)) for c in by_path.values() if len(c) == 4]

@@ -1,14 +1,9 @@
 """Thin operators, one job each: they read their own properties and call `keypose_addon.api`."""
 
-from ..keypose_addon.registration import register_classes, unregister_classes
+import bpy
+
 from . import import_amc, keyposes, report
 
 classes = keyposes.classes + import_amc.classes + report.classes
 
-
-def register():
-    register_classes(classes)
-
-
-def unregister():
-    unregister_classes(classes)
+register, unregister = bpy.utils.register_classes_factory(classes)  # type: ignore[func-returns-value, misc]  # stub says None

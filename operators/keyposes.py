@@ -10,7 +10,7 @@ from bpy.props import BoolProperty, EnumProperty, IntProperty
 from bpy.types import Operator
 from bpy_extras.wm_utils.progress_report import ProgressReport
 
-from ..core.detectors import DETECTORS
+from ..core.detectors import given_params
 from ..core.skeleton import BODY_POINTS
 from ..keypose_addon import api, curves, guards
 from ..keypose_addon.prefs import exact_sampling
@@ -56,8 +56,8 @@ class KEYPOSE_OT_detect(ReportingOperator, Operator):
         if self.markers:
             guards.require_markable(obj, self.target)  # before anything is written
         # only the chosen method's parameters, and only those given: the rest keep the method's defaults
-        params = {p.name: _as_typed(getattr(self, p.name)) for p in DETECTORS[self.method].params
-                  if self.properties.is_property_set(p.name)}
+        params = given_params(self.method, lambda name: _as_typed(getattr(self, name))
+                              if self.properties.is_property_set(name) else None)
         body_map = {p: getattr(self, MAP_PREFIX + p) for p in BODY_POINTS if getattr(self, MAP_PREFIX + p)}
         start, end = (self.frame_start, self.frame_end) if self.use_frame_range else (None, None)
         with ProgressReport(context.window_manager) as progress:

@@ -5,8 +5,7 @@ from bpy.types import Operator
 from bpy_extras.io_utils import ExportHelper
 
 from ..core.detectors import DETECTORS
-from ..core.skeleton import BODY_POINTS
-from ..keypose_addon import reporting
+from ..keypose_addon import api, reporting
 from ..keypose_addon.prefs import exact_sampling
 from ..keypose_addon.props import method_param
 from .common import ReportingOperator, poll_armature
@@ -30,8 +29,8 @@ class KEYPOSE_OT_report(ReportingOperator, Operator, ExportHelper):  # type: ign
         obj, settings = context.active_object, context.scene.keypose
         params = {p.name: getattr(settings, method_param(settings.method, p.name))
                   for p in DETECTORS[settings.method].params}
-        body_map = {p: getattr(obj.keypose.mapping, p) for p in BODY_POINTS if getattr(obj.keypose.mapping, p)}
-        section = reporting.armature_section(obj, settings.method, body_map, exact_sampling(context), **params)
+        section = reporting.armature_section(obj, settings.method, api.body_map(obj), exact_sampling(context),
+                                              **params)
         reporting.write(self.filepath, [section])
         return f"wrote {self.filepath}", []
 

@@ -1,11 +1,14 @@
 """Panels in the sidebars of the 3D Viewport, Dope Sheet and Graph Editor, and the import menu entry."""
 
-from ..keypose_addon.registration import register_classes, unregister_classes
+import bpy
+
 from . import menus, overlay, panels
+
+_register_panels, _unregister_panels = bpy.utils.register_classes_factory(panels.classes)  # type: ignore[func-returns-value, misc]  # stub says None
 
 
 def register():
-    register_classes(panels.classes)
+    _register_panels()
     menus.register()
     overlay.register()
 
@@ -13,4 +16,4 @@ def register():
 def unregister():
     overlay.unregister()
     menus.unregister()
-    unregister_classes(panels.classes)
+    _unregister_panels()

@@ -10,7 +10,6 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from ..errors import MotionError, ParameterError
-from ..memory import small_pages
 
 
 @dataclass(frozen=True)
@@ -125,6 +124,29 @@ def register(cls):
     return cls
 
 
+def params_by_name():
+    """{parameter name: [(method, Param), ...]} over every detector, names sorted: the one union
+    of parameters that the CLI, the batch job and the panel offer (each name once; a method
+    takes the ones it has, with its own default and range)."""
+    found = {}
+    for cls in DETECTORS.values():
+        for p in cls.params:
+            found.setdefault(p.name, []).append((cls.name, p))
+    return dict(sorted(found.items()))
+
+
+def param_help(owners):
+    """One line on a parameter that several methods may share: each method's meaning and default."""
+    return "; ".join(sorted(f"{method}: {p.description} (default {p.default:g}{' ' + p.unit if p.unit else ''})"
+                            for method, p in owners))
+
+
+def given_params(method, value_of):
+    """{name: value} of `method`'s parameters for which `value_of(name)` is not None (the rest
+    keep the method's defaults)."""
+    return {p.name: value for p in get_detector(method).params if (value := value_of(p.name)) is not None}
+
+
 def get_detector(method, **params):
     try:
         cls = DETECTORS[method]
@@ -133,7 +155,6 @@ def get_detector(method, **params):
     return cls(**params)
 
 
-@small_pages()
 def detect(motion, method, body_map=None, **params):
     """Run the named method with its parameters on a Motion."""
     return get_detector(method, **params).detect(motion, body_map)

@@ -18,24 +18,18 @@ import numpy as np
 
 from ..errors import MotionFileError
 from ..motion import Motion, Rig
-from . import (
-    AXES,
+from .chain import AXES, Chain, ChainJoint, lengthen_zero_bones, to_z_up
+from .text import (
     UNIT_NAMES,
-    Chain,
-    ChainJoint,
     check_number,
     check_size,
     decode,
     frame_rate,
-    lengthen_zero_bones,
     numeric_rows,
-    parallel,
     parse_count,
     read_bytes,
     resolve_units,
-    text_end,
     text_lines,
-    to_z_up,
 )
 
 _MOTION_LINE = re.compile(rb"(?im)^[ \t]*MOTION[ \t]*\r?$")
@@ -43,20 +37,14 @@ _CHANNELS = {f"{axis}{kind}": (kind, AXES.index(axis)) for axis in AXES for kind
 FRAME_TIMES = (1e-5, 1e3)  # seconds: 100 000 fps to one frame in 17 minutes; beyond is no frame rate
 
 
-def read_bvh(path, units=None, warnings=None, workers=1):
-    """The joint positions (heads) of a BVH file, in metres, Z up; see the module docstring.
-
-    A big file is read by up to `workers` processes (None: one per CPU; see `parallel`).
-    """
+def read_bvh(path, units=None, warnings=None):
+    """The joint positions (heads) of a BVH file, in metres, Z up; see the module docstring."""
     data = read_bytes(path)
     bvh = _parse_header(path, data)
     chain = bvh.chain(resolve_units(units, bvh.rest_points, UNIT_NAMES, warnings))
-    blocks = parallel.block_count(workers, len(data) - bvh.data_start)
-    positions = bvh.positions_in_blocks(path, data, chain, blocks) if blocks > 1 else None
-    if positions is None:
-        positions = np.empty((bvh.n_frames, len(bvh.names), 3))
-        for first, values in bvh.frames(path, data):
-            chain.write_positions(values, positions[first:first + len(values)])
+    positions = np.empty((bvh.n_frames, len(bvh.names), 3))
+    for first, values in bvh.frames(path, data):
+        chain.write_positions(values, positions[first:first + len(values)])
     return Motion(positions, bvh.names, bvh.parents, frame_rate(bvh.frame_time), source=str(path))
 
 
@@ -150,23 +138,6 @@ class _Bvh:
                 yield done, values
             done += len(values)  # on to the end, to say how many there are
         self._check_count(path, done)
-
-    def positions_in_blocks(self, path, data, chain, n_blocks):
-        """The positions, each of `n_blocks` blocks of rows posed by its own process; None unless
-        every line holds a row and they are as many as the header says."""
-        blocks = parallel.line_blocks(data, self.data_start, text_end(data, self.data_start), n_blocks)
-        if blocks[-1][3] != self.n_frames:
-            return None
-        positions = parallel.shared_empty((self.n_frames, len(self.names), 3))
-
-        def pose_block(block):  # an error in it is named by the one-process reread
-            start, stop, done, after = block
-            for values in numeric_rows(path, data, start, self.data_line, self.n_columns, stop=stop):
-                chain.write_positions(values, positions[done:done + len(values)])
-                done += len(values)
-            return done == after
-
-        return positions if all(parallel.fork_map(pose_block, blocks)) else None
 
     def check_room(self, path, data):
         """Before anything is allocated: a frame count that the file cannot hold is an error.

@@ -175,34 +175,15 @@ def test_fcurve_evaluation_matches_blender_between_and_beyond_keys(bpy, kp, scen
         for point in mixed:
             point.interpolation = INTERPOLATIONS[(k + 1) % 3]
         blender = np.array([fc.evaluate(f) for f in frames])
-        ours = kp.api.fastsample.evaluate(fc, frames)
+        ours = kp.api.sampling.evaluate(fc, frames)
         np.testing.assert_allclose(ours, blender, atol=2e-5 * (1 + np.abs(blender).max()))
 
 
-def rna_co(fc):
-    co = np.empty(2 * len(fc.keyframe_points), dtype=np.float32)
-    fc.keyframe_points.foreach_get("co", co)
-    return co.reshape(-1, 2)
-
-
-def test_keys_read_from_their_memory_are_what_rna_gives(bpy, kp, bvh_armature, monkeypatch):
-    fastsample = kp.api.fastsample
-    fcurves = kp.actions.action_fcurves(*kp.actions.object_action(bvh_armature))
-    assert all(fastsample._co_in_place(fc.keyframe_points) is not None for fc in fcurves)  # read in place
-    for fc in fcurves:
-        assert np.array_equal(fastsample.read_co(fc), rna_co(fc))
-    monkeypatch.setattr(fastsample, "CO_OFFSET", 0)  # the left handle, not the key: it does not check out
-    for fc in fcurves[:6]:
-        assert fastsample._co_in_place(fc.keyframe_points) is None
-        assert np.array_equal(fastsample.read_co(fc), rna_co(fc))
-
-
-def test_a_curve_of_one_key_is_read_through_rna(bpy, kp, scene):
+def test_a_curve_of_one_key_is_read(bpy, kp, scene):
     obj = make_armature(bpy, "One", CHAIN[:1])
     kp.actions.new_action(obj, "One")
     fc = key_curve(kp, obj, "location", 0, [3.0], [0.25], "BEZIER", "Object", 0)
-    assert kp.api.fastsample._co_in_place(fc.keyframe_points) is None
-    assert kp.api.fastsample.read_co(fc).tolist() == [[3.0, 0.25]]
+    assert kp.api.sampling.read_co(fc).tolist() == [[3.0, 0.25]]
 
 
 @pytest.fixture(scope="module")

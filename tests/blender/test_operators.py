@@ -185,7 +185,11 @@ def test_continuity_of_quaternions_and_eulers(bpy, kp, synthetic):
     euler_curve = kp.actions.new_fcurve(obj, bone.path_from_id("rotation_euler"), 0, "Hips")
     kp.writing.rekey(euler_curve, frames, euler, interpolation='LINEAR')
     slot = kp.actions.object_action(obj)[1]
-    kp.writing.reduce_fcurves(kp.actions.action_fcurves(action, slot), [1, 4, 7, 10])
+    fcurves = kp.actions.action_fcurves(action, slot)
+    kept = np.array([1, 4, 7, 10])
+    values = kp.api.sampling.continuous_samples(fcurves, np.arange(1, 11))[kept - 1]
+    for fc, column in zip(fcurves, values.T, strict=True):
+        kp.writing.rekey(fc, kept, column)
     reduced_q = np.array([[p.co[1] for p in fc.keyframe_points] for fc in curves]).T
     assert (np.einsum("ij,ij->i", reduced_q[1:], reduced_q[:-1]) > 0).all()
     euler_keys = np.array([p.co[1] for p in euler_curve.keyframe_points])

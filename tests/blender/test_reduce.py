@@ -16,8 +16,9 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 
 
 @pytest.fixture(scope="session")
-def core_reduce(kp):
-    return importlib.import_module(kp.api.__name__.replace("keypose_addon.api", "core.reduce"))
+def core(kp):
+    """The installed extension's core module of a name: core("reduce") is its core.reduce."""
+    return lambda name: importlib.import_module(kp.api.__name__.replace("keypose_addon.api", f"core.{name}"))
 
 
 def keyframes(kp, obj, action):
@@ -164,7 +165,7 @@ def foot_error_in_contacts(kp, obj, original, report, first, last):
                for c in report["contacts"])
 
 
-def test_planted_feet_of_a_walk_stay_planted(bpy, kp, scene, mocap, core_reduce):
+def test_planted_feet_of_a_walk_stay_planted(bpy, kp, scene, mocap, core):
     path = os.path.join(mocap, "cmu_bvh", "cgspeed_max_131_01.bvh")  # start, walk, stop
     bpy.ops.import_anim.bvh(filepath=path, global_scale=0.0254 / 0.45, update_scene_fps=True,
                             update_scene_duration=True)
@@ -180,15 +181,15 @@ def test_planted_feet_of_a_walk_stay_planted(bpy, kp, scene, mocap, core_reduce)
     assert len(steps) >= 4 and slides["contacts"] == []
     for c in planted["contacts"]:  # the contacts' ends are keys
         assert {c["start"], c["end"]} <= set(planted["frames_kept"])
-    assert foot_error_in_contacts(kp, obj, original, planted, first, last) <= core_reduce.CONTACT_ERROR_CM
+    assert foot_error_in_contacts(kp, obj, original, planted, first, last) <= core("contacts").CONTACT_ERROR_CM
     kp.actions.assign_action(obj, bpy.data.actions[slides["action"]], kp.actions.object_action(obj)[1])
-    assert foot_error_in_contacts(kp, obj, original, planted, first, last) > 2 * core_reduce.CONTACT_ERROR_CM
+    assert foot_error_in_contacts(kp, obj, original, planted, first, last) > 2 * core("contacts").CONTACT_ERROR_CM
     kp.actions.assign_action(obj, source, kp.actions.object_action(obj)[1])
     bounded = kp.api.reduce(obj, keyposes, keep_contacts=True, max_error_cm=0.5)
     assert foot_error_in_contacts(kp, obj, original, bounded, first, last) <= 0.5
 
 
-def test_every_kind_of_channel_is_fitted(bpy, kp, synthetic, core_reduce):
+def test_every_kind_of_channel_is_fitted(bpy, kp, synthetic, core):
     obj, rig, _ = synthetic
     bound = 0.5
     frames = np.arange(1, rig.n_frames + 1)
@@ -217,7 +218,7 @@ def test_every_kind_of_channel_is_fitted(bpy, kp, synthetic, core_reduce):
     for key, (values, allowed) in curves.items():
         fc = reduced[key]
         played = np.array([fc.evaluate(float(f)) for f in frames])
-        allowed = allowed or core_reduce.RELATIVE_TOLERANCE * np.ptp(values)
+        allowed = allowed or core("reduce").RELATIVE_TOLERANCE * np.ptp(values)
         assert np.abs(played - values).max() <= allowed * 1.001  # follows the original between keys
         assert len(fc.keyframe_points) < 0.5 * len(report["frames_kept"])  # a smooth curve: few keys
 
@@ -256,7 +257,7 @@ def test_a_rig_the_fast_model_cannot_pose_still_holds_the_bound(bpy, kp, synthet
     assert any("estimated" in w and "constraint" in w for w in report["warnings"])
 
 
-def test_automatic_handles_of_the_baseline_are_blenders(bpy, kp, synthetic, core_reduce):
+def test_automatic_handles_of_the_baseline_are_blenders(bpy, kp, synthetic, core):
     obj, _, _ = synthetic
     rng = np.random.default_rng(4)
     frames = np.sort(rng.choice(np.arange(1, 300), 25, replace=False)).astype(float)
@@ -264,7 +265,7 @@ def test_automatic_handles_of_the_baseline_are_blenders(bpy, kp, synthetic, core
     fc = kp.actions.new_fcurve(obj, obj.pose.bones["Head"].path_from_id("location"), 0, "Head")
     fc.auto_smoothing = 'NONE'  # what the baseline models (not 'CONT_ACCEL', which solves for all keys)
     kp.writing.rekey(fc, frames, values)  # AUTO_CLAMPED, as Blender computes them
-    left, right = core_reduce.auto_clamped_handles(frames, values)
+    left, right = core("bezier").auto_clamped_handles(frames, values)
     ours = np.concatenate([left, right], axis=1)
     blenders = np.array([(*p.handle_left, *p.handle_right) for p in fc.keyframe_points])
     assert np.abs(ours - blenders).max() < 1e-4

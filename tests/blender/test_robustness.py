@@ -122,11 +122,12 @@ def test_a_failing_operator_changes_nothing(bpy, kp, synthetic, compression, mon
             bpy.ops.keypose.detect(**kwargs)
         assert_same(snapshot(bpy, kp), before)
 
-    real, written = compression.reduce_action, []
+    real, written = kp.api.reduce_animation, []
     keys = kp.writing.key_count(kp.actions.action_fcurves(*kp.actions.object_action(obj)))
 
-    def fails_after_writing(armature, *args, **kwargs):
-        real(armature, *args, **kwargs)
+    def fails_after_writing(animation, *args, **kwargs):
+        real(animation, *args, **kwargs)
+        armature = animation.obj
         written.append(kp.writing.key_count(kp.actions.action_fcurves(*kp.actions.object_action(armature))))
         raise kp.errors.KeyposeError("injected failure after the keys were written")
 
@@ -136,7 +137,7 @@ def test_a_failing_operator_changes_nothing(bpy, kp, synthetic, compression, mon
                 bpy.ops.keypose.reduce(in_place=in_place)
             assert_same(snapshot(bpy, kp), before)
 
-    monkeypatch.setattr(compression, "reduce_action", fails_after_writing)
+    monkeypatch.setattr(kp.api, "reduce_animation", fails_after_writing)
     reduce_fails_and_changes_nothing("injected failure after")
     assert len(written) == 2 and max(written) < keys  # the keys had been cut when it failed
 

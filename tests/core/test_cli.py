@@ -10,7 +10,7 @@ import pytest
 
 from core.__main__ import main
 from core.detectors import detect
-from core.io import parallel, read_motion
+from core.io import read_motion
 
 REPO = Path(__file__).resolve().parents[2]
 CLIP = "cmu_bvh/cgspeed_max_131_01.bvh"
@@ -27,11 +27,9 @@ def test_detect_json_as_the_issue_lists_it(mocap):
     assert len(out["scores"]) == len(out["frames"]) and {"hand_l", "foot_r"} <= set(out["body_points"])
 
 
-@pytest.mark.parametrize("workers", ["1", "3"])
-def test_positions_to_npz(mocap, tmp_path, monkeypatch, capsys, workers):
-    monkeypatch.setattr(parallel, "MIN_BLOCK_BYTES", 4096)  # with 3, the clip is read in three blocks
+def test_positions_to_npz(mocap, tmp_path, capsys):
     out = tmp_path / "p.npz"
-    assert main(["positions", str(mocap / CLIP), "--out", str(out), "--workers", workers]) == 0
+    assert main(["positions", str(mocap / CLIP), "--out", str(out)]) == 0
     saved, motion = np.load(out), read_motion(mocap / CLIP)
     np.testing.assert_array_equal(saved["positions"], motion.positions)
     assert list(saved["names"]) == list(motion.names) and float(saved["fps"]) == motion.fps
@@ -51,8 +49,3 @@ def test_bad_input_is_status_2_and_one_line(mocap, tmp_path, capsys, argv, words
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("error: ") and words in err
 
-
-def test_a_bad_worker_count_is_refused_by_the_parser(capsys):
-    with pytest.raises(SystemExit) as caught:
-        main(["positions", "x.bvh", "--out", "x.npz", "--workers", "0"])
-    assert caught.value.code == 2 and "expected a whole number > 0, not '0'" in capsys.readouterr().err

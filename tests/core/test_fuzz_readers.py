@@ -8,7 +8,6 @@ reproducible; the number of inputs tried is printed at the end of the module.
 """
 
 import re
-import sys
 import time
 import tracemalloc
 from collections import Counter
@@ -20,7 +19,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from core.errors import MotionFileError
-from core.io import parallel, read_motion, read_rig
+from core.io import read_motion, read_rig
 
 SECONDS_PER_INPUT = 3.0  # per reader; typical: milliseconds, the worst cases below 1 s; generous for CI
 PEAK_BYTES = 64e6  # tracemalloc peak of one input, both readers (the largest real file needs ~25 MB)
@@ -226,37 +225,6 @@ def test_whole_real_files_edited(real_files, workdir, tried, name):
                                                      skeleton_bytes))
 
     edited()
-
-
-@pytest.mark.skipif(sys.platform != "linux", reason="blocks are read in parallel on Linux only")
-@pytest.mark.parametrize("name", sorted(REAL))
-def test_whole_real_files_edited_read_in_blocks(real_files, workdir, tried, name):
-    """Read in blocks of a few kB, one forked process each, an edited take gives what one process
-    gives: the same positions to the last bit, or the same error on the same line and frame.
-    Half the edits break the file, half keep it readable."""
-    motion_bytes, skeleton_bytes = real_files[name]
-
-    @fuzz(15)
-    @given(data=st.data())
-    def edited(data):
-        tried[f"{name} in blocks"] += 1
-        edit = data.draw(st.sampled_from([mutated, retyped]))
-        path, asf = write_pair(workdir, name, data.draw(edit(motion_bytes)), skeleton_bytes)
-        outcomes = []
-        for workers in (1, 3):
-            try:
-                outcomes.append(read_motion(path, asf=asf, workers=workers).positions)
-            except MotionFileError as error:
-                outcomes.append((str(error), error.line, error.frame))
-        alone, in_blocks = outcomes
-        if isinstance(alone, tuple):
-            assert in_blocks == alone
-        else:
-            np.testing.assert_array_equal(in_blocks, alone)
-
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(parallel, "MIN_BLOCK_BYTES", 4096)
-        edited()
 
 
 # ----------------------------------------------------------------------------------- generated

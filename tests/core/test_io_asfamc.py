@@ -350,4 +350,4 @@ def test_bulk_and_line_by_line_parsing_agree_across_chunks(mocap, monkeypatch):
     for chunk in (1, 20_000, 1 << 22):  # every chunk boundary lands somewhere else in a frame
         monkeypatch.setattr(asfamc, "CHUNK_BYTES", chunk)
         bulk = asfamc._bulk_values(data, start, asf)
-        assert bulk is not None and bulk[0] == 1 and np.array_equal(bulk[1], by_line)
+        assert bulk is not None and np.array_equal(bulk, by_line)

@@ -7,10 +7,11 @@ import tracemalloc
 import numpy as np
 import pytest
 
-import core.io
+import core.io.text
 from core.errors import MotionFileError, ParameterError
-from core.io import frame_rate, read_motion, read_rig
+from core.io import read_motion, read_rig
 from core.io.bvh import read_bvh, read_bvh_rig
+from core.io.text import frame_rate
 from core.skeleton import body_size, map_body_points
 
 
@@ -278,7 +279,7 @@ def test_small_chunks_give_the_same_rows_and_lines(tmp_path, monkeypatch):
     rows = rng.uniform(-90, 90, (300, 12)).round(3)
     path = write(tmp_path, chain_bvh(rows))
     whole = read_bvh(path, units=1.0).positions
-    monkeypatch.setattr(core.io, "CHUNK_BYTES", 500)
+    monkeypatch.setattr(core.io.text, "CHUNK_BYTES", 500)
     np.testing.assert_array_equal(read_bvh(path, units=1.0).positions, whole)
     bad = [list(r) for r in rows]
     bad[250][4] = "oops"

@@ -1,4 +1,5 @@
-"""core.posefk: Blender's F-curve evaluation, rotation modes and pose solver in numpy.
+"""core.posefk, core.fcurves, core.rotations: Blender's F-curve evaluation, rotation modes and
+pose solver in numpy.
 
 The Blender tests (tests/blender/test_fastsample.py) hold it against frame_set; these hold it
 against the definitions: cubic Béziers, rotation compositions, and FK written out by hand.
@@ -7,12 +8,13 @@ against the definitions: cubic Béziers, rotation compositions, and FK written o
 import numpy as np
 import pytest
 
-from core import posefk, threads
+from core import fcurves, posefk, rotations, threads
 from core.errors import MotionError
-from core.posefk import ArmatureModel, FCurveKeys, evaluate_fcurve, evaluate_fcurves
+from core.fcurves import FCurveKeys, evaluate_fcurve, evaluate_fcurves
+from core.posefk import ArmatureModel
 from core.rotations import axis_rotation
 
-BEZIER, LINEAR, CONSTANT = posefk.BEZIER, posefk.LINEAR, posefk.CONSTANT
+BEZIER, LINEAR, CONSTANT = fcurves.BEZIER, fcurves.LINEAR, fcurves.CONSTANT
 
 
 def keys(co, ipo=BEZIER, extrapolation="CONSTANT", left=None, right=None):
@@ -80,7 +82,7 @@ def test_the_cubic_is_solved_for_time_even_where_it_is_flat():
     a[:100] = b[:100] = span[:100]  # x'(1/2) = 0: the hardest case Blender's correction allows
     x = (start, start + a, start + span - b, start + span)
     s = rng.uniform(0, 1, n)
-    found = posefk.solve_monotonic_cubic(posefk._power_basis(x), bernstein(x, s))
+    found = fcurves.solve_monotonic_cubic(fcurves._power_basis(x), bernstein(x, s))
     assert np.abs(bernstein(x, found) - bernstein(x, s)).max() < 1e-9 * 80
     assert np.abs(found - s)[100:].max() < 1e-8
 
@@ -110,7 +112,7 @@ def test_curves_keyed_alike_share_one_time_map():
     together = evaluate_fcurves(curves, frames)
     for curve, values in zip(curves, together, strict=True):
         assert np.array_equal(values, evaluate_fcurve(curve, frames))
-    maps = posefk.TimeMaps(frames)
+    maps = fcurves.TimeMaps(frames)
     for curve in curves:
         maps.values(curve)
     assert sum(len(m) for m in maps.maps.values()) == 1
@@ -127,10 +129,10 @@ def test_easing_is_reported_as_not_modelled():
 
 def test_quaternions_are_normalised_and_zero_is_a_half_turn_about_x():
     q = np.random.default_rng(4).normal(size=(20, 4))
-    m = posefk.quaternion_matrix(q)
-    assert np.allclose(m, posefk.quaternion_matrix(q * 3.7))
+    m = rotations.quaternion_matrix(q)
+    assert np.allclose(m, rotations.quaternion_matrix(q * 3.7))
     assert np.allclose(m @ m.transpose(0, 2, 1), np.eye(3)) and np.allclose(np.linalg.det(m), 1)
-    assert np.allclose(posefk.quaternion_matrix([0.0, 0, 0, 0]), np.diag([1.0, -1, -1]))
+    assert np.allclose(rotations.quaternion_matrix([0.0, 0, 0, 0]), np.diag([1.0, -1, -1]))
 
 
 def test_axis_angle_is_the_quaternion_of_the_same_turn():
@@ -139,15 +141,15 @@ def test_axis_angle_is_the_quaternion_of_the_same_turn():
     unit = axis / np.linalg.norm(axis, axis=1, keepdims=True)
     q = np.concatenate([np.cos(angle / 2)[:, None], np.sin(angle / 2)[:, None] * unit], axis=1)
     aa = np.concatenate([angle[:, None], axis * 2.5], axis=1)
-    assert np.allclose(posefk.axis_angle_matrix(aa), posefk.quaternion_matrix(q))
-    assert np.array_equal(posefk.axis_angle_matrix([1.0, 0, 0, 0]), np.eye(3))
+    assert np.allclose(rotations.axis_angle_matrix(aa), rotations.quaternion_matrix(q))
+    assert np.array_equal(rotations.axis_angle_matrix([1.0, 0, 0, 0]), np.eye(3))
 
 
-@pytest.mark.parametrize("order", posefk.EULER_ORDERS)
+@pytest.mark.parametrize("order", rotations.EULER_ORDERS)
 def test_euler_orders_apply_their_axes_first_to_last(order):
     angles = np.random.default_rng(6).uniform(-3, 3, (8, 3))
     first, second, third = (axis_rotation(a, angles[:, "XYZ".index(a)]) for a in order)
-    assert np.allclose(posefk.euler_matrix_blender(angles, order), third @ second @ first, atol=1e-6)
+    assert np.allclose(rotations.euler_matrix(angles, order), third @ second @ first, atol=1e-6)
 
 
 # -- the armature
@@ -163,7 +165,7 @@ def rest_matrices():
     rng = np.random.default_rng(7)
     rest = np.tile(np.eye(4), (5, 1, 1))
     for j in range(5):
-        rest[j, :3, :3] = posefk.quaternion_matrix(rng.normal(size=4))
+        rest[j, :3, :3] = rotations.quaternion_matrix(rng.normal(size=4))
         rest[j, :3, 3] = REST_HEADS[j]
     return rest
 
@@ -189,7 +191,7 @@ def hand_fk(rest, channels, n, frame):
         q = [channels[(name, "rotation_quaternion", i)][frame] for i in range(4)]
         basis = np.eye(4)
         scale = [channels[(name, "scale", i)][frame] for i in range(3)]
-        basis[:3, :3] = posefk.quaternion_matrix(q) @ np.diag(scale)
+        basis[:3, :3] = rotations.quaternion_matrix(q) @ np.diag(scale)
         basis[:3, 3] = [channels[(name, "location", i)][frame] for i in range(3)]
         parent = np.eye(4) if PARENTS[j] < 0 else poses[PARENTS[j]] @ np.linalg.inv(rest[PARENTS[j]])
         poses.append(parent @ rest[j] @ basis)

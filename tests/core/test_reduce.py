@@ -2,7 +2,7 @@
 
 The performer's channels are its root position and an XYZ Euler triple per joint; posing them
 is `core.motion.forward_kinematics`. Curves written by a reduction are evaluated as Blender
-does (core/posefk.py), independently of the reduction's own bookkeeping.
+does (core/fcurves.py), independently of the reduction's own bookkeeping.
 """
 
 import itertools
@@ -10,28 +10,20 @@ import itertools
 import numpy as np
 import pytest
 
+from bench.optimal_reference import OptimalReference
+from core.bezier import auto_clamped_handles, bezier_handles, fit_all, fit_segment, long_segment_fit
+from core.contacts import contact_bound, contact_pins, find_contacts
 from core.errors import MappingError, ParameterError
+from core.fcurves import BEZIER, FCurveKeys, evaluate_fcurve
 from core.metrics import joint_errors_cm
 from core.motion import Motion, forward_kinematics
-from core.posefk import BEZIER, FCurveKeys, evaluate_fcurve
-from core.reduce import (
-    OptimalReference,
-    Reduction,
-    auto_clamped_handles,
-    bezier_handles,
-    contact_bound,
-    contact_pins,
-    find_contacts,
-    fit_all,
-    fit_segment,
-    long_segment_fit,
-)
+from core.reduce import Reduction
 from core.rotations import euler_matrix
 from core.synth import keypose_rig
 
 
 def euler_xyz(m):
-    """Angles (a, b, c) with m = Rx(a) @ Ry(b) @ Rz(c) (|b| < 90°), as euler_matrix(·, 'XYZ')."""
+    """Angles (a, b, c) with m = Rx(a) @ Ry(b) @ Rz(c) (|b| < 90°), as euler_matrix(·, 'ZYX')."""
     b = np.arcsin(np.clip(m[..., 0, 2], -1, 1))
     return np.stack([np.arctan2(-m[..., 1, 2], m[..., 2, 2]), b, np.arctan2(-m[..., 0, 1], m[..., 0, 0])], -1)
 
@@ -61,7 +53,7 @@ class Performer:
     def positions(self, values, rows=None):
         angles = values[:, 3:].reshape(len(values), self.n_joints, 3)
         return forward_kinematics(self.rig.parents, self.rig.rest_heads, values[:, :3],
-                                  euler_matrix(angles, "XYZ"))
+                                  euler_matrix(angles, "ZYX"))
 
     def reduction(self, frames=None, **kwargs):
         frames = self.truth if frames is None else frames
@@ -104,7 +96,7 @@ def test_long_segments_are_fitted_as_short_ones(monkeypatch):
     operator: the same least squares, to rounding."""
     samples = np.cumsum(np.random.default_rng(3).normal(size=(301, 4)), axis=0)
     with_operator = fit_segment(samples)
-    monkeypatch.setattr("core.reduce.CACHED_SEGMENT", 100)
+    monkeypatch.setattr("core.bezier.CACHED_SEGMENT", 100)
     for mine, theirs in zip(fit_segment(samples), with_operator, strict=True):
         assert np.abs(mine - theirs).max() < 1e-9 * np.abs(samples).max()
 
@@ -113,7 +105,7 @@ def test_long_segments_are_fitted_as_short_ones(monkeypatch):
 def test_long_segments_are_tested_from_power_sums_as_from_their_frames(monkeypatch, block):
     """A long segment's normal equations come from power sums over whole blocks of frames and
     the frames at either end: the same sums as over its frames, to rounding."""
-    monkeypatch.setattr("core.reduce.POWER_BLOCK", block)
+    monkeypatch.setattr("core.channelcurves.POWER_BLOCK", block)
     values = np.cumsum(np.random.default_rng(5).normal(size=(400, 6)), axis=0)
     reduction = Reduction(values, None, influence=np.ones((1, 6), dtype=bool))
     channels = np.array([0, 2, 5])
