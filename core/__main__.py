@@ -1,4 +1,4 @@
-"""`python -m core detect|positions|evaluate|report ...` — the core without Blender.
+"""`python -m core detect|positions|evaluate|report|propagate ...` — the core without Blender.
 
 Bad input exits with status 2 and one line on stderr that names the file and what is wrong.
 """
@@ -11,12 +11,12 @@ from pathlib import Path
 
 import numpy as np
 
+from . import propagate as propagation
 from . import report
-from .detectors import DEFAULT_METHOD, DETECTORS, detect
+from .detectors import DEFAULT_METHOD, DETECTORS, detect, given_params, param_help, params_by_name
 from .errors import KeyposeError
 from .evaluate import evaluate_dir, format_table, table_sections
 from .io import read_motion
-from .memory import small_pages
 
 
 def _add_input(p):
@@ -24,34 +24,19 @@ def _add_input(p):
     p.add_argument("--asf", help="the ASF skeleton of an AMC file")
     p.add_argument("--units", type=float, help="metres per file unit (default: detected)")
     p.add_argument("--fps", type=float, help="frame rate of an AMC file (default 120)")
-    _add_workers(p)
-
-
-def _add_workers(p):
-    p.add_argument("--workers", type=_positive_int, help="processes that read a big file (Linux; default: "
-                   "one per CPU; 1 for batch jobs that already keep every CPU busy)")
-
-
-def _positive_int(text):
-    if not (text.isdigit() and int(text) > 0):
-        raise argparse.ArgumentTypeError(f"expected a whole number > 0, not {text!r}")
-    return int(text)
 
 
 def _read(path, args):
-    return read_motion(path, asf=args.asf, units=args.units, fps=args.fps, workers=args.workers)
+    return read_motion(path, asf=args.asf, units=args.units, fps=args.fps)
 
 
 def _add_params(p):
-    names = sorted({q.name for cls in DETECTORS.values() for q in cls.params})
-    for name in names:
-        helps = {q.description for cls in DETECTORS.values() for q in cls.params if q.name == name}
-        p.add_argument(f"--{name.replace('_', '-')}", dest=name, type=float, help="; ".join(sorted(helps)))
+    for name, owners in params_by_name().items():
+        p.add_argument(f"--{name.replace('_', '-')}", dest=name, type=float, help=param_help(owners))
 
 
 def _params_for(method, args):
-    return {q.name: getattr(args, q.name) for q in DETECTORS[method].params
-            if getattr(args, q.name, None) is not None}
+    return given_params(method, lambda name: getattr(args, name, None))
 
 
 def _parser():
@@ -81,10 +66,18 @@ def _parser():
     r.add_argument("--asf", help="the ASF skeleton of the AMC files")
     r.add_argument("--units", type=float, help="metres per file unit (default: detected)")
     r.add_argument("--fps", type=float, help="frame rate of AMC files (default 120)")
-    _add_workers(r)
     r.add_argument("--method", default=DEFAULT_METHOD, choices=sorted(DETECTORS))
     _add_params(r)
     r.add_argument("--out", required=True, help="the .html to write")
+
+    g = sub.add_parser("propagate", help="carry key poses of a reference take to other takes")
+    g.add_argument("reference", help="the take whose key poses are given (.bvh or .amc)")
+    g.add_argument("targets", nargs="+", help="takes of the same movement to carry them to")
+    g.add_argument("--frames", required=True, help="the reference's key poses: 0-based frames, "
+                   "comma-separated, as detect --json gives them")
+    g.add_argument("--asf", help="the ASF skeleton of an AMC reference")
+    g.add_argument("--target-asf", help="the ASF skeleton of AMC targets")
+    g.add_argument("--json", action="store_true", help="print one JSON object per target")
     return ap
 
 
@@ -138,11 +131,29 @@ def _report(args):
     print(f"{args.out}: {len(sections)} motions")
 
 
-@small_pages()
+def _propagate(args):
+    frames = propagation.parse_frames(args.frames)
+    reference = read_motion(args.reference, asf=args.asf)
+    propagation.check_frames(frames, reference.n_frames, args.reference)
+    targets = [(path, read_motion(path, asf=args.target_asf)) for path in args.targets]
+    for path, target in targets:
+        result = propagation.propagate(reference, frames, target)
+        if args.json:
+            print(json.dumps({"file": str(path), "frames": result.frames.tolist(), "n_frames": target.n_frames,
+                              "fps": target.fps, "cost": round(result.cost, 4),
+                              "unmatched": result.unmatched.tolist(), "warnings": result.warnings}))
+        else:
+            print(f"{path}: {len(result.frames)} key poses (cost {result.cost:.2f}): "
+                  + ", ".join(str(f) for f in result.frames))
+        for w in result.warnings:
+            print(f"warning: {w}", file=sys.stderr)
+
+
 def main(argv=None):
     args = _parser().parse_args(argv)
     try:
-        {"detect": _detect, "positions": _positions, "evaluate": _evaluate, "report": _report}[args.command](args)
+        {"detect": _detect, "positions": _positions, "evaluate": _evaluate, "report": _report,
+         "propagate": _propagate}[args.command](args)
     except KeyposeError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
