@@ -6,7 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import MappingError
-from .skeleton import body_size, map_body_points
+from .skeleton import body_size, map_motion
 
 CONTACT_POINTS = ("foot_l", "toe_l", "foot_r", "toe_r")
 CONTACT_ERROR_CM = 1.0  # how far a planted foot may drift when only key poses are asked for
@@ -28,7 +28,7 @@ def find_contacts(motion, body_map=None, height=0.03, speed=0.15, min_duration_s
     Slow: it moves less than `speed` body sizes per second (central differences over 1/60 s).
     Runs of contact frames closer than `gap_s` merge, and shorter than `min_duration_s` go.
     """
-    mapping = map_body_points(motion.names, motion.parents, body_map, required=())
+    mapping = map_motion(motion, body_map, required=()).points
     found = [p for p in CONTACT_POINTS if p in mapping]
     if not any(p.startswith("foot") for p in found):
         raise MappingError(["foot_l", "foot_r"], "contacts need the feet: cannot find foot_l or foot_r "

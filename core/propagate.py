@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import KeyposeError, MotionError
-from .skeleton import BODY_POINTS, body_size, map_body_points
+from .skeleton import BODY_POINTS, body_size, map_motion
 
 ANALYSIS_FPS = 30.0  # a phase needs no more; chosen on the HDM05 bd->bk direction (30 > 60 > 15)
 VELOCITY_WEIGHT = 0.3  # seconds: pose velocities count as the displacement over this time
@@ -33,7 +33,7 @@ def normalised_poses(motion, mapping=None, step=1):
     The heading is the direction perpendicular to the hip line in the ground plane, so the
     same movement performed facing another way gives the same poses.
     """
-    mapping = mapping or map_body_points(motion.names, motion.parents)
+    mapping = mapping or map_motion(motion).points
     points = [p for p in POSE_POINTS if p in mapping]
     pos = motion.positions[::step]
     pelvis = pos[:, motion.index(mapping["pelvis"])]
@@ -60,7 +60,7 @@ def features(motion, mapping=None, rate=ANALYSIS_FPS):
     """(T', D) per analysis frame: normalised pose, its velocity, and the pelvis's lift rate."""
     if motion.n_frames == 0:
         raise MotionError(f"{motion.label}: cannot align a motion without frames")
-    mapping = mapping or map_body_points(motion.names, motion.parents)
+    mapping = mapping or map_motion(motion).points
     poses = resample(normalised_poses(motion, mapping), motion.fps, rate)
     lift = motion.joint(mapping["pelvis"])[:, 2:3] / body_size(motion, mapping)
     lift = resample(lift, motion.fps, rate)
