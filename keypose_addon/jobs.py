@@ -27,7 +27,7 @@ import traceback
 import bpy
 from bpy_extras.wm_utils.progress_report import ProgressReport
 
-from ..core.detectors import DETECTORS, get_detector
+from ..core.detectors import DETECTORS, get_detector, param_help, params_by_name
 from ..core.errors import KeyposeError, MotionFileError
 from ..core.io import read_rig
 from ..core.skeleton import BODY_POINTS
@@ -49,8 +49,8 @@ def parser():
     ap.add_argument("--objects", help="comma-separated armatures (default: the imported one, else every "
                                       "armature with an action)")
     ap.add_argument("--method", default=DEFAULT_METHOD, choices=sorted(DETECTORS))
-    for name, helps in sorted(_param_help().items()):
-        ap.add_argument(f"--{name.replace('_', '-')}", dest=name, type=float, help=helps)
+    for name, owners in params_by_name().items():
+        ap.add_argument(f"--{name.replace('_', '-')}", dest=name, type=float, help=param_help(owners))
     ap.add_argument("--map", action="append", default=[], metavar="POINT=BONE",
                     help="body-point override, e.g. hand_l=lhand (repeatable); points: "
                     + ", ".join(BODY_POINTS))
@@ -79,14 +79,6 @@ def parser():
     ap.add_argument("--demo", action="store_true",
                     help="no input: a synthetic performer with 8 key poses, marked and reduced")
     return ap
-
-
-def _param_help():
-    helps = {}
-    for cls in DETECTORS.values():
-        for p in cls.params:
-            helps.setdefault(p.name, set()).add(f"{cls.name}: {p.description} (default {p.default:g})")
-    return {name: "; ".join(sorted(h)) for name, h in helps.items()}
 
 
 def _body_map(pairs):
@@ -229,7 +221,7 @@ def armatures(args, imported):
 def method_params(args):
     """The detector parameters given (--epsilon ...), checked against --method: one it does not
     take, or a value out of its range, is an error before any work (the API's own check)."""
-    params = {name: getattr(args, name) for name in _param_help() if getattr(args, name) is not None}
+    params = {name: getattr(args, name) for name in params_by_name() if getattr(args, name) is not None}
     get_detector(args.method, **params)
     return params
 

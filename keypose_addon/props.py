@@ -18,9 +18,8 @@ from bpy.props import (
 )
 from bpy.types import PropertyGroup
 
-from ..core.detectors import DEFAULT_METHOD, DETECTORS
+from ..core.detectors import DEFAULT_METHOD, DETECTORS, params_by_name
 from ..core.skeleton import BODY_POINTS
-from .registration import register_classes, unregister_classes
 
 # kept at module level: Blender does not keep a reference to static enum items
 METHOD_ITEMS = [(name, cls.label or name, cls.description) for name, cls in DETECTORS.items()]
@@ -85,11 +84,8 @@ def param_properties():
     it is set, so a method gets its own default otherwise, and the core checks its own range
     (the property does not clamp: the error names the value given).
     """
-    by_name = {}
-    for cls in DETECTORS.values():
-        for p in cls.params:
-            by_name.setdefault(p.name, []).append(p)
-    return {name: _param_property(params, name, clamp=False) for name, params in by_name.items()}
+    return {name: _param_property([p for _, p in owners], name, clamp=False)
+            for name, owners in params_by_name().items()}
 
 
 def method_param(method, name):
@@ -107,7 +103,8 @@ def body_point_properties(prefix=""):
     """A bone-name property per body point; empty means 'found automatically'."""
     return {prefix + point: StringProperty(
         name=point.replace("_l", " L").replace("_r", " R").title(),
-        description=f"Bone whose head is the {point.replace('_', ' ')} (empty: found from the bone names)")
+        description=f"Bone whose head is the {point.replace('_', ' ')} "
+                    "(empty: found from the skeleton's shape and the bone names)")
         for point in BODY_POINTS}
 
 
@@ -166,8 +163,11 @@ KEYPOSE_PG_scene.__annotations__.update(reduce_properties())
 classes = (KEYPOSE_PG_mapping, KEYPOSE_PG_keypose, KEYPOSE_PG_object, KEYPOSE_PG_scene)
 
 
+_register_classes, _unregister_classes = bpy.utils.register_classes_factory(classes)  # type: ignore[func-returns-value, misc]  # stub says None
+
+
 def register():
-    register_classes(classes)
+    _register_classes()
     bpy.types.Scene.keypose = PointerProperty(type=KEYPOSE_PG_scene)
     bpy.types.Object.keypose = PointerProperty(type=KEYPOSE_PG_object)
 
@@ -175,4 +175,4 @@ def register():
 def unregister():
     del bpy.types.Object.keypose
     del bpy.types.Scene.keypose
-    unregister_classes(classes)
+    _unregister_classes()

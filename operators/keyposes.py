@@ -10,7 +10,7 @@ from bpy.props import BoolProperty, EnumProperty, IntProperty
 from bpy.types import Operator
 from bpy_extras.wm_utils.progress_report import ProgressReport
 
-from ..core.detectors import DETECTORS
+from ..core.detectors import DETECTORS, params_by_name
 from ..core.skeleton import BODY_POINTS
 from ..keypose_addon import api, curves, guards
 from ..keypose_addon.prefs import exact_sampling
@@ -58,7 +58,7 @@ class KEYPOSE_OT_detect(ReportingOperator, Operator):
         # only the chosen method's parameters, and only those given: the rest keep the method's defaults;
         # another method's, given (or left set in the redo panel when the method changed), are named
         own = {p.name for p in DETECTORS[self.method].params}
-        given = {p.name for cls in DETECTORS.values() for p in cls.params if self.properties.is_property_set(p.name)}
+        given = {name for name in params_by_name() if self.properties.is_property_set(name)}
         params = {name: _as_typed(getattr(self, name)) for name in own & given}
         ignored = sorted(given - own)
         body_map = {p: getattr(self, MAP_PREFIX + p) for p in BODY_POINTS if getattr(self, MAP_PREFIX + p)}

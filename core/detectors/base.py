@@ -10,7 +10,6 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from ..errors import MotionError, ParameterError
-from ..memory import small_pages
 
 
 @dataclass(frozen=True)
@@ -35,6 +34,7 @@ class KeyPoses:
     n_frames: int
     fps: float
     body_points: dict = field(default_factory=dict)  # body point -> joint name used
+    evidence: dict = field(default_factory=dict)  # body point -> "name", "structure", "both", "override"
     warnings: list = field(default_factory=list)
     frame_start: int = 0  # the scene frame of index 0, where the motion came from Blender
 
@@ -88,22 +88,27 @@ class Detector:
         """Key poses of `motion`; `body_map` maps body points to joint names (auto if None)."""
         from ..errors import MappingError
         from ..motion import upright
-        from ..skeleton import map_body_points
+        from ..skeleton import map_motion
 
         if motion.n_frames < self.min_frames:
             raise MotionError(
                 f"{motion.label}: {self.name} needs at least {self.min_frames} frames, "
                 f"the motion has {motion.n_frames}"
             )
-        mapping = {}
+        mapping, evidence, warnings = {}, {}, []
         if self.body_points:
             try:
-                mapping = map_body_points(motion.names, motion.parents, overrides=body_map,
-                                          required=self.body_points)
+                found = map_motion(motion, body_map,
+                                   required=[p for p in self.body_points if p not in OPTIONAL_POINTS])
             except MappingError as error:
                 free = [name for name, cls in DETECTORS.items() if not cls.body_points]
                 raise MappingError(error.missing, f"{error}; or use a method that needs no body points: "
                                    + ", ".join(free)) from None
+            mapping, evidence, warnings = found.points, found.evidence, list(found.warnings)
+            lacking = [p for p in self.body_points if p not in mapping]
+            if lacking:
+                warnings.append(f"the rig has no {', '.join(lacking)}: {self.name} bridges or leaves "
+                                "out the bones they end (set them by hand to use them)")
             # size points (pelvis, head, legs) are read where present: check those too
             motion.require_finite([motion.index(j) for j in mapping.values()])
         else:
@@ -112,8 +117,9 @@ class Detector:
         if "pelvis" in mapping and "head" in mapping:
             motion, note = upright(motion, mapping["pelvis"], mapping["head"])
         result = self._detect(motion, mapping)
-        result.body_points = {p: mapping[p] for p in self.body_points}
-        result.warnings += [note] if note else []
+        result.body_points = {p: mapping[p] for p in self.body_points if p in mapping}
+        result.evidence = {p: evidence[p] for p in result.body_points}
+        result.warnings = warnings + list(result.warnings) + ([note] if note else [])
         return result
 
     def _detect(self, motion, mapping):
@@ -128,12 +134,58 @@ class Detector:
         return max(1, int(round(seconds * fps)))
 
 
+# points a rig may lack: a bone ending at one is bridged to the next point or left out
+OPTIONAL_POINTS = ("neck", "toe_l", "toe_r")
+STAND_INS = {"neck": "head"}  # the trunk without a neck bone ends at the head
+
+
+def usable_bones(bones, mapping):
+    """`bones` (body-point pairs) that the mapping can draw: a bone ending at a point the rig
+    lacks runs on to the next bone's end (pelvis→neck→head: pelvis→head) or to its stand-in,
+    else it is left out."""
+    out = []
+    for k, (a, b) in enumerate(bones):
+        if a not in mapping:
+            continue
+        if b in mapping:
+            out.append((a, b))
+            continue
+        onward = [c for a2, c in bones[k + 1:] if a2 == b and c in mapping]
+        end = onward[0] if onward else STAND_INS.get(b)
+        if end in mapping and end != a and (a, end) not in out:
+            out.append((a, end))
+    return tuple(out)
+
+
 DETECTORS: dict = {}
 
 
 def register(cls):
     DETECTORS[cls.name] = cls
     return cls
+
+
+def params_by_name():
+    """{parameter name: [(method, Param), ...]} over every detector, names sorted: the one union
+    of parameters that the CLI, the batch job and the panel offer (each name once; a method
+    takes the ones it has, with its own default and range)."""
+    found = {}
+    for cls in DETECTORS.values():
+        for p in cls.params:
+            found.setdefault(p.name, []).append((cls.name, p))
+    return dict(sorted(found.items()))
+
+
+def param_help(owners):
+    """One line on a parameter that several methods may share: each method's meaning and default."""
+    return "; ".join(sorted(f"{method}: {p.description} (default {p.default:g}{' ' + p.unit if p.unit else ''})"
+                            for method, p in owners))
+
+
+def given_params(method, value_of):
+    """{name: value} of `method`'s parameters for which `value_of(name)` is not None (the rest
+    keep the method's defaults)."""
+    return {p.name: value for p in get_detector(method).params if (value := value_of(p.name)) is not None}
 
 
 def get_detector(method, **params):
@@ -144,7 +196,6 @@ def get_detector(method, **params):
     return cls(**params)
 
 
-@small_pages()
 def detect(motion, method, body_map=None, **params):
     """Run the named method with its parameters on a Motion."""
     return get_detector(method, **params).detect(motion, body_map)

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from core import report, synth
+from core.contacts import find_contacts
 from core.detectors import detect
 from core.errors import MappingError, MotionError
 from core.motion import Motion, upright
-from core.reduce import find_contacts
 
 REPO = Path(__file__).resolve().parents[2]
 ABOUT_X = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])  # +90° about X: Z up becomes -Y
