@@ -22,8 +22,8 @@ DEFAULTS = {"location": (0, 0, 0), "rotation_quaternion": (1, 0, 0, 0), "rotatio
 
 
 def _transform(matrices, vectors):
-    """matrices (..., 3, 3) @ vectors (..., 3), broadcast: numpy's matmul takes a slow, unblocked
-    path for stacks of matrix-vector products, ten to fifty times slower than this."""
+    """matrices (..., 3, 3) @ vectors (..., 3), broadcast, as sums of columns (numpy's matmul
+    takes an unblocked path for stacks of matrix-vector products)."""
     return (matrices[..., 0] * vectors[..., None, 0] + matrices[..., 1] * vectors[..., None, 1]
             + matrices[..., 2] * vectors[..., None, 2])
 

@@ -263,16 +263,18 @@ class Reduction(ChannelCurves):
         return True
 
     def fix(self, errors_cm, max_error_cm):
-        """One round against `errors_cm` (T, J) measured after writing: key the channels that
-        move the worst joints on the kept frames around each error above `max_error_cm`, or keep
-        the frame where none can take a key. False if nothing could change."""
-        return self._round(errors_cm, self._bound(max_error_cm), add_frames=False, new_frames=True)
+        """One round against `errors_cm` (T, J) measured after writing: key every channel that
+        moves the worst joint on the kept frames around each error above `max_error_cm` (the
+        model's deviations do not tell which channel is played otherwise), or keep the frame
+        where none can take a key. False if nothing could change."""
+        return self._round(errors_cm, self._bound(max_error_cm), add_frames=False, new_frames=True, share=0.0)
 
-    def _round(self, errors_cm, bound, add_frames, limit=None, force=True, new_frames=False):
+    def _round(self, errors_cm, bound, add_frames, limit=None, force=True, new_frames=False, share=FORCE_SHARE):
         """In each stretch between kept frames, the frame of largest error above the bound is
         kept (`add_frames`, at most `limit`, the worst first) or gets keys on the kept frames
         around it (else: then, with `new_frames`, kept where no channel can take a key); kept
-        frames above it get keys (`force`). False if nothing changed."""
+        frames above it get keys (`force`), channels of a joint until the others could add `share`
+        of the bound. False if nothing changed."""
         excess = np.asarray(errors_cm, dtype=np.float64) - bound
         worst_joint = excess.argmax(axis=1)
         frame_excess = excess[np.arange(len(excess)), worst_joint]
@@ -289,11 +291,11 @@ class Reduction(ChannelCurves):
         # keys change the curves around them: errors there are stale until the next round
         for t in (() if add_frames else worst):
             if not self._dirty[t]:
-                keyed = self._force(t, worst_joint[t], bound[t, worst_joint[t]])
+                keyed = self._force(t, worst_joint[t], share * bound[t, worst_joint[t]])
                 changed |= keyed or (new_frames and self._keep([t]))
         for f in np.flatnonzero(kept & (frame_excess > 0)) if force else ():
             if not self._dirty[f]:
-                changed |= self._force(f, worst_joint[f], bound[f, worst_joint[f]])
+                changed |= self._force(f, worst_joint[f], share * bound[f, worst_joint[f]])
         self._update_errors()
         return changed
 
@@ -338,10 +340,10 @@ class Reduction(ChannelCurves):
             self._kept.remove(f)
             self._kept_set.discard(f)
 
-    def _force(self, t, joint, bound):
+    def _force(self, t, joint, allowed_cm):
         """Key the channels that move `joint` most at frame t (a kept frame), or at the kept frame
-        nearest t inside their segment, until those left could not add more than FORCE_SHARE of
-        the bound (a linear estimate). False if no channel that deviates at t can take a key."""
+        nearest t inside their segment, until those left could not add more than `allowed_cm`
+        (a linear estimate). False if no channel that deviates at t can take a key."""
         i = bisect.bisect_right(self._kept, t)
         ends = [t] if self._kept[i - 1] == t else [self._kept[i - 1], self._kept[i]]
         chosen, weight = [], []
@@ -358,7 +360,7 @@ class Reduction(ChannelCurves):
             return False
         order = np.argsort(-np.array(weight), kind="stable")
         rest = np.cumsum(np.array(weight)[order][::-1])[::-1]  # what the channels from each rank on add
-        for n in order[:max(1, int(np.count_nonzero(rest > FORCE_SHARE * bound)))]:
+        for n in order[:max(1, int(np.count_nonzero(rest > allowed_cm)))]:
             c, f = chosen[n]
             keys = self.keys[c]
             a = keys[bisect.bisect_right(keys, f) - 1]

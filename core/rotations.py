@@ -107,3 +107,10 @@ def rotation_prop(mode):
     """The pose bone / object property that holds a rotation mode's values."""
     named = {"QUATERNION": "rotation_quaternion", "AXIS_ANGLE": "rotation_axis_angle"}
     return named.get(mode, "rotation_euler")
+
+
+def quaternion_continuity(q):
+    """`q` (T, 4) with each quaternion's sign flipped to be nearest the one before it."""
+    dots = np.einsum("ij,ij->i", q[1:], q[:-1])
+    signs = np.cumprod(np.concatenate([[1.0], np.where(dots < 0, -1.0, 1.0)]))
+    return q * signs[:, None]

@@ -14,6 +14,7 @@ import numpy as np
 from ..core.errors import MotionError
 from ..core.fcurves import FCurveKeys, TimeMaps, on_every_key
 from ..core.motion import Motion
+from ..core.rotations import quaternion_continuity
 from .actions import object_action
 
 MAX_FRAMES = 1_000_000  # over 2 hours at 120 fps: a longer range is a mistake, not a take
@@ -175,16 +176,8 @@ def continuous_samples(fcurves, frames, dtype=np.float64):
 
 
 def _unwrap(angles):
-    """np.unwrap, which is five times slower than seeing that no step exceeds half a turn (most
-    mocap curves)."""
+    """np.unwrap, skipped where no step exceeds half a turn (most mocap curves)."""
     return angles if np.abs(np.diff(angles)).max(initial=0.0) <= np.pi else np.unwrap(angles)
-
-
-def quaternion_continuity(q):
-    """`q` (T, 4) with each quaternion's sign flipped to be nearest the one before it."""
-    dots = np.einsum("ij,ij->i", q[1:], q[:-1])
-    signs = np.cumprod(np.concatenate([[1.0], np.where(dots < 0, -1.0, 1.0)]))
-    return q * signs[:, None]
 
 
 def _quaternion_rows(fcurves):

@@ -47,8 +47,7 @@ class Chain:
     and a rotation is kept as its three matrix columns world[k] (3, frames), so right-multiplying
     by a rotation about one axis mixes two of them with the frames' cos/sin, and by a constant
     matrix is one small matrix product. Each chunk of frames is posed in the arrays of one
-    `_Work`, with no temporaries: freeing and asking back megabytes per chunk made the memory
-    system page them in again, which cost twice the maths on an hour of frames.
+    `_Work`, with no temporaries, so that no chunk asks the memory system for fresh pages.
     """
 
     def __init__(self, joints, angle_scale, units):
@@ -107,9 +106,9 @@ class Chain:
         """cos and sin of all the frames' numbers as angles (the few positions among them do no harm).
 
         They are computed in float32 from angles in [-2 pi, 2 pi], those beyond first reduced
-        there in float64, each on its own so that its result does not depend on its chunk:
-        8 times faster than float64 and off by < 5e-7 rad, a fraction of a micrometre per metre
-        of limb (Blender itself poses in float32). The matrices are built in float64.
+        there in float64, each on its own so that its result does not depend on its chunk; off
+        by < 5e-7 rad, a fraction of a micrometre per metre of limb (Blender itself poses in
+        float32). The matrices are built in float64.
         """
         columns, angles = work.columns, work.angles
         np.multiply(columns, self.angle_scale, out=angles, casting="same_kind")

@@ -290,3 +290,51 @@ def test_the_operator_and_the_batch_job_take_the_same_choices(bpy, kp, synthetic
                            "--frames", "20", "--ratio", "0.1"], capture_output=True, text=True, timeout=300,
                           env=dict(os.environ))
     assert done.returncode != 0 and "not allowed with" in done.stderr
+
+
+def test_keys_blender_plays_otherwise_than_modelled_are_measured_and_fixed(bpy, kp, synthetic, monkeypatch):
+    """The safety net: one curve's keys are written LINEAR (the model fits Béziers), so Blender
+    plays the first result outside the bound; the measured errors are keyed away until what
+    Blender plays (frame_set) is within it."""
+    obj = synthetic[0]
+    first, last = kp.api.frame_range(obj)
+    original = kp.api.sample(obj, first, last, exact=True)
+    fcurves = kp.actions.action_fcurves(*kp.actions.object_action(obj))
+    moving = [fc for fc in fcurves if "rotation" in fc.data_path and '"Hips"' not in fc.data_path]
+    chosen = max(moving, key=lambda fc: np.ptp(kp.api.sampling.read_co(fc)[:, 1]))
+    chosen = (chosen.data_path, chosen.array_index)
+    real, writes = kp.writing.rekey, []
+
+    def rekey(fc, frames, values, interpolation='BEZIER', *args, **kwargs):
+        if (fc.data_path, fc.array_index) == chosen:
+            writes.append(len(frames))
+            interpolation = 'LINEAR'
+        return real(fc, frames, values, interpolation, *args, **kwargs)
+
+    monkeypatch.setattr(kp.writing, "rekey", rekey)
+    report = kp.api.reduce(obj, kp.api.detect(obj, "energy"), max_error_cm=1.0)
+    errors = played_error_cm(kp, obj, original, first, last)
+    assert len(writes) > 1 and writes[-1] > writes[0]  # measured over the bound, keyed more, written again
+    assert errors.max() <= 1.0 and report["warnings"] == []
+    assert report["max_error_cm"] == pytest.approx(errors.max(), abs=1e-4)
+
+
+def test_errors_are_centimetres_of_the_real_world(bpy, kp, synthetic):
+    """In a scene of 0.01 m units the rig is 100 times smaller in the world: the error reported
+    is what Blender plays times the unit scale, and the bound is met in true centimetres."""
+    obj = synthetic[0]
+    source, slot = kp.actions.object_action(obj)
+    first, last = kp.api.frame_range(obj)
+    original = kp.api.sample(obj, first, last, exact=True)
+    keyposes = kp.api.detect(obj, "energy")
+    metres = kp.api.reduce(obj, keyposes, max_error_cm=0.5)
+    kp.actions.assign_action(obj, source, slot)
+    bpy.context.scene.unit_settings.scale_length = 0.01
+    try:
+        small = kp.api.reduce(obj, keyposes, max_error_cm=0.5)
+        units = played_error_cm(kp, obj, original, first, last)  # cm of Blender units
+    finally:
+        bpy.context.scene.unit_settings.scale_length = 1.0
+    assert small["max_error_cm"] == pytest.approx(0.01 * units.max(), abs=1e-5)
+    assert small["max_error_cm"] <= 0.5 < units.max()
+    assert len(small["frames_kept"]) < len(metres["frames_kept"])
