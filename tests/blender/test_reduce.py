@@ -332,9 +332,9 @@ def test_errors_are_centimetres_of_the_real_world(bpy, kp, synthetic):
     bpy.context.scene.unit_settings.scale_length = 0.01
     try:
         small = kp.api.reduce(obj, keyposes, max_error_cm=0.5)
-        units = played_error_cm(kp, obj, original, first, last)  # cm of Blender units
     finally:
         bpy.context.scene.unit_settings.scale_length = 1.0
+    units = played_error_cm(kp, obj, original, first, last)  # cm of Blender units (sampled at unit scale 1)
     assert small["max_error_cm"] == pytest.approx(0.01 * units.max(), abs=1e-5)
     assert small["max_error_cm"] <= 0.5 < units.max()
     assert len(small["frames_kept"]) < len(metres["frames_kept"])
