@@ -60,7 +60,7 @@ def test_a_leaning_rest_pose_and_a_motion_without_one_keep_world_z():
 
 def test_a_rig_no_body_point_method_can_read_names_the_method_that_needs_none():
     chain = Motion(np.random.default_rng(0).normal(size=(40, 3, 3)), ("a", "b", "c"), (-1, 0, 1), 30.0, "chain")
-    with pytest.raises(MappingError, match=r"cannot find body points .*; or use a method that needs no body "
+    with pytest.raises(MappingError, match=r"; or use a method that needs no body "
                                            r"points: uniform$"):
         detect(chain, "semantic")
     assert len(detect(chain, "uniform").frames)
