@@ -4,27 +4,36 @@ Bad input exits with status 2 and one line on stderr that names the file and wha
 """
 
 import argparse
+import functools
 import json
+import os
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
-from . import report
-from .detectors import DEFAULT_METHOD, DETECTORS, detect
+from . import library, pool, report
+from .detectors import DEFAULT_METHOD, DETECTORS
 from .errors import KeyposeError
 from .evaluate import evaluate_dir, format_table, table_sections
-from .io import read_motion
 from .memory import small_pages
 
 
 def _add_input(p):
-    p.add_argument("file", help="a .bvh, or an .amc (with --asf, or the matching .asf beside it)")
+    p.add_argument("file", nargs="+", help="a .bvh, or an .amc (with --asf, or the matching .asf beside it); "
+                   "or several")
     p.add_argument("--asf", help="the ASF skeleton of an AMC file")
     p.add_argument("--units", type=float, help="metres per file unit (default: detected)")
     p.add_argument("--fps", type=float, help="frame rate of an AMC file (default 120)")
     _add_workers(p)
+    _add_pool(p)
+
+
+def _add_pool(p):
+    p.add_argument("--jobs", type=_positive_int, help="worker processes for many files (default: one per CPU; "
+                   "1: one after another in this process)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler, e.g. tcp://host:8786: each file "
+                   "is one task on its workers")
 
 
 def _add_workers(p):
@@ -36,10 +45,6 @@ def _positive_int(text):
     if not (text.isdigit() and int(text) > 0):
         raise argparse.ArgumentTypeError(f"expected a whole number > 0, not {text!r}")
     return int(text)
-
-
-def _read(path, args):
-    return read_motion(path, asf=args.asf, units=args.units, fps=args.fps, workers=args.workers)
 
 
 def _add_params(p):
@@ -62,11 +67,11 @@ def _parser():
     _add_input(d)
     d.add_argument("--method", default=DEFAULT_METHOD, choices=sorted(DETECTORS))
     _add_params(d)
-    d.add_argument("--json", action="store_true", help="print one JSON object")
+    d.add_argument("--json", action="store_true", help="print one JSON object per file, a line each")
 
     p = sub.add_parser("positions", help="world joint positions to an .npz")
     _add_input(p)
-    p.add_argument("--out", required=True, help="the .npz to write")
+    p.add_argument("--out", required=True, help="the .npz to write (several files: a folder for one .npz each)")
 
     e = sub.add_parser("evaluate", help="the seed's table against ground truth")
     e.add_argument("dir", help="a folder of motion files")
@@ -75,6 +80,7 @@ def _parser():
                    help="comma-separated methods (default: all)")
     e.add_argument("--json", action="store_true", help="print the table as JSON")
     e.add_argument("--html", help="also write the tables as an HTML report")
+    _add_pool(e)
 
     r = sub.add_parser("report", help="an HTML report of the key poses of motions")
     r.add_argument("files", nargs="+", help=".bvh or .amc files")
@@ -82,40 +88,70 @@ def _parser():
     r.add_argument("--units", type=float, help="metres per file unit (default: detected)")
     r.add_argument("--fps", type=float, help="frame rate of AMC files (default 120)")
     _add_workers(r)
+    _add_pool(r)
     r.add_argument("--method", default=DEFAULT_METHOD, choices=sorted(DETECTORS))
     _add_params(r)
     r.add_argument("--out", required=True, help="the .html to write")
     return ap
 
 
-def _timed_detect(path, args):
-    motion = _read(path, args)
-    start = time.perf_counter()
-    kp = detect(motion, args.method, **_params_for(args.method, args))
-    return motion, kp, time.perf_counter() - start
+def _each(task, args, files, then=None):
+    """pool.run of `task` over the files, with the command's options."""
+    options = {"asf": getattr(args, "asf", None), "units": getattr(args, "units", None),
+               "fps": getattr(args, "fps", None)}
+    if hasattr(args, "method"):
+        options.update(method=args.method, params=_params_for(args.method, args))
+    return pool.run(functools.partial(task, options), files, args.jobs, args.scheduler, then=then)
+
+
+def _status(results):
+    return 2 if any(error for _value, error in results) else 0
 
 
 def _detect(args):
-    _motion, kp, seconds = _timed_detect(args.file, args)
-    if args.json:
-        out = {"file": str(args.file), "frames": [int(f) for f in kp.frames],
-               "scores": [round(float(s), 6) for s in kp.scores], "n_frames": kp.n_frames,
-               "fps": kp.fps, "method": kp.method, "params": kp.params, "body_points": kp.body_points,
-               "warnings": kp.warnings, "seconds": round(seconds, 4)}
-        print(json.dumps(out))
-    else:
-        print(f"{args.file}: {len(kp.frames)} key poses ({kp.method}, {kp.n_frames} frames at {kp.fps:g} fps)")
-        for f, s in zip(kp.frames, kp.scores):
-            print(f"  frame {int(f):6d}  t={f / kp.fps:8.3f} s  score {s:.4f}")
-        for w in kp.warnings:
+    results = _each(library.detect_file, args, args.file)
+    for out, _error in results:
+        if out is None:
+            continue
+        if args.json:
+            print(json.dumps(out), flush=True)
+            continue
+        print(f"{out['file']}: {len(out['frames'])} key poses ({out['method']}, {out['n_frames']} frames at "
+              f"{out['fps']:g} fps)")
+        for f, s in zip(out["frames"], out["scores"]):
+            print(f"  frame {f:6d}  t={f / out['fps']:8.3f} s  score {s:.4f}")
+        for w in out["warnings"]:
             print(f"warning: {w}", file=sys.stderr)
+    return _status(results)
+
+
+def _npz_paths(out, files):
+    """--out itself for one file, else <folder --out>/<name>.npz per file."""
+    if len(files) == 1:
+        return {files[0]: out}
+    names = [Path(out) / (Path(f).stem + ".npz") for f in files]
+    clash = next((n for n in names if names.count(n) > 1), None)
+    if clash:
+        raise KeyposeError(f"two files would both be saved as {clash}: rename one")
+    os.makedirs(out, exist_ok=True)
+    return dict(zip(files, names))
 
 
 def _positions(args):
-    motion = _read(args.file, args)
-    np.savez_compressed(args.out, positions=motion.positions, names=np.array(motion.names),
-                        parents=np.array(motion.parents), fps=motion.fps)
-    print(f"{args.out}: {motion.n_frames} frames, {motion.n_joints} joints, {motion.fps:g} fps")
+    paths = _npz_paths(args.out, args.file)
+
+    def save(path, arrays):
+        with pool.replacing(paths[path], "wb") as fh:
+            np.savez_compressed(fh, positions=arrays["positions"], names=np.array(arrays["names"]),
+                                parents=np.array(arrays["parents"]), fps=arrays["fps"])
+        frames, joints, _ = arrays["positions"].shape
+        return f"{paths[path]}: {frames} frames, {joints} joints, {arrays['fps']:g} fps"
+
+    results = _each(library.positions_file, args, args.file, then=save)
+    for line, _error in results:
+        if line:
+            print(line)
+    return _status(results)
 
 
 def _evaluate(args):
@@ -123,33 +159,43 @@ def _evaluate(args):
     unknown = [m for m in methods if m not in DETECTORS]
     if unknown:
         raise KeyposeError(f"unknown method {', '.join(unknown)}; choose from {', '.join(DETECTORS)}")
-    table = evaluate_dir(Path(args.dir), Path(args.truth), methods)
+
+    def mapper(task, items, what):
+        results = pool.run(task, items, args.jobs, args.scheduler, what=what, errors=False)
+        failed = [error for _value, error in results if error]
+        if failed:
+            raise KeyposeError(failed[0])
+        return [value for value, _error in results]
+
+    table = evaluate_dir(Path(args.dir), Path(args.truth), methods, mapper=mapper)
     print(json.dumps(table, indent=1) if args.json else format_table(table))
     if args.html:
         report.write(args.html, f"Keypose evaluation: {args.dir}", table_sections(table))
 
 
 def _report(args):
-    sections = []
-    for path in args.files:
-        motion, kp, seconds = _timed_detect(path, args)
-        sections.append(report.motion_section(Path(path).name, motion, kp, {"seconds": round(seconds, 3)}))
+    results = _each(library.report_section, args, args.files)
+    sections = [section for section, _error in results if section is not None]
     report.write(args.out, "Keypose report", sections)
     print(f"{args.out}: {len(sections)} motions")
+    return _status(results)
 
 
 @small_pages()
 def main(argv=None):
     args = _parser().parse_args(argv)
     try:
-        {"detect": _detect, "positions": _positions, "evaluate": _evaluate, "report": _report}[args.command](args)
+        return {"detect": _detect, "positions": _positions, "evaluate": _evaluate,
+                "report": _report}[args.command](args) or 0
+    except KeyboardInterrupt:
+        print("error: interrupted; nothing half-written is left", file=sys.stderr)
+        return 130
     except KeyposeError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:
         print(f"error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
         return 2
-    return 0
 
 
 if __name__ == "__main__":

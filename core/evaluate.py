@@ -1,5 +1,6 @@
 """Scoring detectors against ground-truth key poses (DESIGN §5), pooled as in the seed's table."""
 
+import functools
 import json
 from pathlib import Path
 
@@ -97,15 +98,38 @@ def _row(m):
             "ratio": 100 * m.ratio, "hits": m.hits, "detected": m.n_detected, "truth": m.n_truth}
 
 
-def evaluate_dir(directory, truth_path, methods, with_consistency=True):
+def clip_detections(directory, methods, name):
+    """{method: key-pose frames} of one clip, read from `directory`."""
+    motion = read_motion(Path(directory) / name)
+    return {method: detect(motion, method).frames for method in methods}
+
+
+def pair_alignment(directory, names):
+    """The Alignment of two clips (a pair of names), read from `directory`."""
+    return Alignment.of(*(read_motion(Path(directory) / name) for name in names))
+
+
+def _in_turn(task, items, what):
+    return [task(item) for item in items]
+
+
+def evaluate_dir(directory, truth_path, methods, with_consistency=True, mapper=_in_turn):
     """{method: {"all", "actors", "consistency", "seed", ...}} for each method at its defaults.
 
-    The ground truth itself is scored too (as "truth") for the consistency it reaches.
+    The ground truth itself is scored too (as "truth") for the consistency it reaches. The clips
+    and the pairs are read and worked on one at a time, each by `mapper(task, items, what)`
+    ([task(item) for item in items], or the same in worker processes).
     """
-    clips, tolerance = load_clips(directory, truth_path)
-    alignments = align_pairs(clips) if with_consistency else {}
+    truth, tolerance = load_truth(truth_path)
+    names = sorted(truth)
+    found = mapper(functools.partial(clip_detections, directory, methods), names, "clips")
+    clips = [(name, truth[name], None) for name in names]  # scoring needs no motion
+    pairs = cross_actor_pairs(clips) if with_consistency else []
+    aligned = mapper(functools.partial(pair_alignment, directory), [(names[i], names[j]) for i, j in pairs],
+                     "pairs")
+    alignments = dict(zip(pairs, aligned))
     table = {}
-    runs = [(m, detections(clips, m)) for m in methods]
+    runs = [(m, {name: keys[m] for name, keys in zip(names, found)}) for m in methods]
     if with_consistency:
         runs.append(("truth", {name: np.asarray(e["keyposes"]) for name, e, _ in clips}))
     for method, keys in runs:

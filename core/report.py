@@ -9,6 +9,8 @@ import html
 
 import numpy as np
 
+from .pool import replacing
+
 CURVE_W, CURVE_H = 900, 160
 FIGURE = 90  # px per stick figure view
 MAX_FIGURES = 40
@@ -132,5 +134,6 @@ def page(title, sections):
 
 
 def write(path, title, sections):
-    with open(path, "w", encoding="utf-8") as f:
+    """The page, written whole or not at all."""
+    with replacing(path) as f:
         f.write(page(title, sections))

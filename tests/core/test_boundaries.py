@@ -7,24 +7,29 @@ from pathlib import Path
 
 CORE = Path(__file__).resolve().parents[2] / "core"
 FORBIDDEN = {"bpy", "mathutils", "bmesh", "bpy_extras", "gpu", "gpu_extras", "scipy", "addon_utils"}
+BLOCKED = FORBIDDEN | {"distributed", "dask", "cloudpickle"}  # the optional Dask too: core works without it
 ALLOWED_THIRD_PARTY = {"numpy"}
+OPTIONAL = {"pool.py": {"distributed", "cloudpickle"}}  # Dask, for --scheduler only: inside a function
 
 
 def imports(path):
+    """(module, level, imported when the module is) of each import in `path`."""
     tree = ast.parse(path.read_text(encoding="utf-8"))
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
-            yield from ((a.name.split(".")[0], 0) for a in node.names)
+            yield from ((a.name.split(".")[0], 0, node in tree.body) for a in node.names)
         elif isinstance(node, ast.ImportFrom):
-            yield (node.module or "").split(".")[0], node.level
+            yield (node.module or "").split(".")[0], node.level, node in tree.body
 
 
 def test_core_imports_only_numpy_and_itself_relatively():
     stdlib = set(sys.stdlib_module_names)
     for path in sorted(CORE.rglob("*.py")):
-        for module, level in imports(path):
+        for module, level, at_import in imports(path):
             if level:
                 continue  # relative: the core itself
+            if module in OPTIONAL.get(path.name, ()) and not at_import:
+                continue
             assert module not in FORBIDDEN, f"{path.relative_to(CORE)} imports {module}"
             assert module in stdlib or module in ALLOWED_THIRD_PARTY, f"{path.relative_to(CORE)} imports {module}"
             assert module != "core", f"{path.relative_to(CORE)} imports core absolutely; use a relative import"
@@ -33,7 +38,7 @@ def test_core_imports_only_numpy_and_itself_relatively():
 def test_core_runs_where_blender_cannot_be_imported(tmp_path):
     """Every module imports, and a detection runs, with bpy and scipy made unimportable."""
     blocker = tmp_path / "sitecustomize.py"
-    blocker.write_text(f"import sys\nfor name in {sorted(FORBIDDEN)!r}:\n    sys.modules[name] = None\n")
+    blocker.write_text(f"import sys\nfor name in {sorted(BLOCKED)!r}:\n    sys.modules[name] = None\n")
     code = ("import pkgutil, importlib, core\n"
             "for m in pkgutil.walk_packages(core.__path__, 'core.'):\n"
             "    importlib.import_module(m.name)\n"
