@@ -36,12 +36,13 @@ def default_jobs():
     return cpu_count()
 
 
-def run(task, items, jobs=None, scheduler=None, what="files", then=None, errors=True, stream=None):
+def run(task, items, jobs=None, scheduler=None, what="files", then=None, errors=True, failed=None, stream=None):
     """[(task(item), None) or (None, error)] in the order of `items`, in `jobs` worker processes
     (None: one per CPU) or on the Dask cluster at `scheduler`. `then(item, value)`, if given, runs
     here as each value arrives (to write it out) and its result is kept instead. Errors are printed
     as they come (unless not `errors`), a progress bar on a terminal, and a summary line at the end
-    when there are several items."""
+    when there are several items; `failed(value)` gives the error of a value that is a failure
+    (the batch job reports a bad file as a value), for the count."""
     items, jobs = list(items), jobs or default_jobs()
     results = [None] * len(items)
     progress = Progress(len(items), what, stream, errors)
@@ -59,7 +60,7 @@ def run(task, items, jobs=None, scheduler=None, what="files", then=None, errors=
                 if then and outcome[1] is None:
                     outcome = _attempt(functools.partial(then, items[index]), outcome[0])
                 results[index] = outcome
-                progress.step(outcome[1])
+                progress.step(outcome[1] if outcome[1] or not failed else failed(outcome[0]))
     except BaseException:
         progress.stream.write("\n" if progress.live else "")
         raise

@@ -14,6 +14,11 @@ A file that cannot be read or processed does not stop the job: it gets an entry 
 object) and error, and a line on stderr; at the end the job exits with status 2 if anything
 failed (as the core's command line does for an error), else 0. A mistake in the arguments
 stops it at once, with status 2.
+
+With several inputs, --jobs N worker processes (default: one per CPU) take them in turn, or each
+is a task on the Dask cluster at --scheduler: Blender processes (`blender -b` under Blender, this
+Python with `bpy` else) that serve one input at a time (`serve_input`), in the same fresh file;
+the report is the same as one after another (--jobs 1, in this process).
 """
 
 import argparse
@@ -26,6 +31,7 @@ import traceback
 import bpy
 from bpy_extras.wm_utils.progress_report import ProgressReport
 
+from ..core import pool
 from ..core.detectors import DETECTORS
 from ..core.errors import KeyposeError
 from ..core.io import read_rig
@@ -77,6 +83,11 @@ def parser():
                                           "stick figures, and its numbers")
     ap.add_argument("--demo", action="store_true",
                     help="no input: a synthetic performer with 8 key poses, marked and reduced")
+    ap.add_argument("--jobs", type=int, help="worker processes for several inputs (default: one per CPU; 1: one "
+                                             "after another in this process)")
+    ap.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler, e.g. tcp://host:8786: each input "
+                                                           "is one task on its workers (which need bpy)")
+    ap.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)  # a worker: see serve_input
     return ap
 
 
@@ -248,25 +259,79 @@ def fresh_file(path):
         bpy.ops.wm.read_homefile()
 
 
+def guarded_input(args, path, save_as, sections):
+    """run_input, with any failure (an importer's too) an entry of its own."""
+    try:
+        return run_input(args, path, save_as, sections)
+    except Exception as error:
+        if not isinstance(error, KeyposeError):
+            traceback.print_exc()
+        return [{"file": path, "error": pool.describe(error)}]
+
+
+def reply(args, path, save_as):
+    """What one input gives: its report entries and HTML sections."""
+    sections = []
+    return {"entries": guarded_input(args, path, save_as, sections), "sections": sections}
+
+
+def _failure(reply):
+    """The error of an input none of whose armatures was done (for the progress bar), else None."""
+    errors = [entry["error"] for entry in reply["entries"] if "error" in entry]
+    return errors[0] if len(errors) == len(reply["entries"]) else None
+
+
+def serve_input(request):
+    """A worker's reply to one input, from a fresh start file."""
+    fresh_file(request["start"])
+    return reply(argparse.Namespace(**request["args"]), request["input"], request["output"])
+
+
+def in_turn(args, inputs, outputs, start):
+    """The replies of every input, one after another in this process."""
+    opened = [bool(args.blend)]  # the first input works in the file Blender opened, unless --blend
+
+    def one(job):
+        if opened[0]:
+            fresh_file(start)
+        opened[0] = True
+        return reply(args, *job)
+
+    return pool.run(one, list(zip(inputs or [None], outputs)), jobs=1, errors=False, failed=_failure)
+
+
+def in_workers(args, inputs, outputs, start):
+    """The replies of every input, each served by a worker (see the docstring)."""
+    settings = {**vars(args), "input": [], "output": None, "report": None, "blend": None,
+                "asf": args.asf and os.path.abspath(args.asf)}
+    requests = [{"args": settings, "start": start, "input": path, "output": save_as}
+                for path, save_as in zip(inputs, outputs)]
+    script = os.path.join(os.path.dirname(os.path.abspath(__file__)), "batch.py")
+    under_blender = bool(bpy.app.binary_path) and not args.scheduler  # a cluster's workers run their Python
+    head = [bpy.app.binary_path, "-b", "--python-exit-code", "1", "--python"] if under_blender else [None]
+    return pool.run(pool.Servers(head + [script, "--", "--serve"]), requests, args.jobs, args.scheduler,
+                    errors=False, failed=_failure)
+
+
 def run(args):
-    """Every input in turn, each in a fresh file; the report entries of them all (see the docstring)."""
+    """Every input, each in a fresh file; the report entries of them all (see the docstring)."""
     _body_map(args.map)  # a mistake in the arguments stops the job at once, not once per file
+    if args.jobs is not None and args.jobs < 1:
+        raise KeyposeError(f"--jobs {args.jobs}: give 1 or more worker processes")
+    if args.serve:
+        pool.serve(serve_input)
+        return [], []
     inputs = input_files(args.input)
     outputs = save_paths(args.output, inputs)
     start = os.path.abspath(args.blend) if args.blend else bpy.data.filepath
+    parallel = len(inputs) > 1 and (args.scheduler or (args.jobs or pool.default_jobs()) > 1)
     entries, sections = [], []
-    for k, (path, save_as) in enumerate(zip(inputs or [None], outputs)):
-        if k or args.blend:
-            fresh_file(start)
-        try:
-            entries += run_input(args, path, save_as, sections)
-        except Exception as error:  # any importer's failure too: report it, go on with the next input
-            if not isinstance(error, KeyposeError):
-                traceback.print_exc()
-            message = str(error) if isinstance(error, KeyposeError) else f"{type(error).__name__}: {error}"
-            entries.append({"file": path, "error": message})
+    for path, (done, error) in zip(inputs or [None], (in_workers if parallel else in_turn)(args, inputs, outputs,
+                                                                                          start)):
+        entries += done["entries"] if done else [{"file": path, "error": error}]  # a worker that died
+        sections += done["sections"] if done else []
     if args.report:
-        with open(args.report, "w", encoding="utf-8") as fh:
+        with pool.replacing(args.report) as fh:
             json.dump(entries, fh, indent=2)
     if args.report_html:
         reporting.write(args.report_html, sections, "Keypose batch report")
@@ -289,6 +354,9 @@ def main(argv):
     args = parser().parse_args(argv)
     try:
         _, failed = run(args)
+    except KeyboardInterrupt:
+        print("keypose: interrupted; nothing half-written is left", file=sys.stderr)
+        return 130
     except KeyposeError as error:
         print(f"keypose: error: {error}", file=sys.stderr)
         return 2
