@@ -14,6 +14,7 @@ import contextlib
 import functools
 import json
 import multiprocessing
+import operator
 import os
 import secrets
 import signal
@@ -135,30 +136,36 @@ def _import_dask():
 
 
 def _dask(task, items, scheduler):
-    """Each item a task on the cluster at `scheduler`. This module goes to the workers by value
-    (the batch job's copy lives in a package only Blender can import), so its code there names
-    no other module of Keypose."""
+    """Each item a task on the cluster at `scheduler`. The scheduler unpickles the task graph, so
+    it gets the task as bytes, and only the standard library's and cloudpickle's callables; this
+    module goes to the workers by value (the batch job's copy lives in a package only Blender can
+    import), so its code there names no other module of Keypose."""
     distributed, cloudpickle = _import_dask()
     cloudpickle.register_pickle_by_value(sys.modules[__name__])
     try:
         client = distributed.Client(scheduler, timeout=30)
     except (OSError, TimeoutError) as error:
         raise KeyposeError(f"--scheduler {scheduler}: no Dask scheduler answers there ({error})") from None
-    futures = []
+    futures, plugin = [], isinstance(task, Servers)
     try:
-        if isinstance(task, Servers):
+        if plugin:
             client.register_plugin(_servers_plugin(distributed, task), name=PLUGIN)
-            task = _ask_plugin
-        futures = [client.submit(_attempt, task, item, pure=False) for item in items]
+        packed = cloudpickle.dumps(functools.partial(_attempt, _ask_plugin if plugin else task))
+        function = client.submit(cloudpickle.loads, packed, pure=False)
+        futures = [client.submit(operator.call, function, item, pure=False) for item in items]
         index = {future.key: i for i, future in enumerate(futures)}
         for future in distributed.as_completed(futures):
-            yield index[future.key], future.result()
+            try:
+                yield index[future.key], future.result()
+            except Exception as error:  # e.g. a worker where Keypose's `core` is not importable
+                yield index[future.key], (None, describe(error))
     except BaseException:
         client.cancel(futures)
         raise
     finally:
-        with contextlib.suppress(Exception):
-            client.unregister_worker_plugin(PLUGIN)
+        if plugin:
+            with contextlib.suppress(Exception):
+                client.unregister_worker_plugin(PLUGIN)
         client.close()
 
 
