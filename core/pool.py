@@ -143,7 +143,7 @@ def _dask(task, items, scheduler):
     distributed, cloudpickle = _import_dask()
     cloudpickle.register_pickle_by_value(sys.modules[__name__])
     try:
-        client = distributed.Client(scheduler, timeout=30)
+        client = distributed.Client(scheduler, timeout=10)
     except (OSError, TimeoutError) as error:
         raise KeyposeError(f"--scheduler {scheduler}: no Dask scheduler answers there ({error})") from None
     futures, plugin = [], isinstance(task, Servers)
