@@ -309,8 +309,14 @@ def in_workers(args, inputs, outputs, start):
     script = os.path.join(os.path.dirname(os.path.abspath(__file__)), "batch.py")
     under_blender = bool(bpy.app.binary_path) and not args.scheduler  # a cluster's workers run their Python
     head = [bpy.app.binary_path, "-b", "--python-exit-code", "1", "--python"] if under_blender else [None]
-    return pool.run(pool.Servers(head + [script, "--", "--serve"]), requests, args.jobs, args.scheduler,
-                    errors=False, failed=_failure)
+    try:
+        return pool.run(pool.Servers(head + [script, "--", "--serve"]), requests, args.jobs, args.scheduler,
+                        errors=False, failed=_failure)
+    except KeyboardInterrupt:
+        for save_as in outputs:  # what Blender saves through (FILE.blend@) when a worker stopped mid-save
+            if save_as and os.path.exists(save_as + "@"):
+                os.remove(save_as + "@")
+        raise
 
 
 def run(args):
