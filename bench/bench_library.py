@@ -1,0 +1,98 @@
+"""A mocap library on every core, and on a Dask cluster: HDM05's takes (read in place) through
+`python -m core detect` and the batch job, one after another (--jobs 1) against two worker
+processes (--jobs 2) and a two-worker Dask LocalCluster on the loopback address (--scheduler).
+
+    <bpy venv>/bin/python bench/bench_library.py [--clips 130] [--batch-clips 40] [--rounds 2]
+
+Run with a Python that has the `bpy` module and dask[distributed]. Each command is run as a user
+runs it, a fresh process timed from start to end (worker start-up included), the three ways side
+by side in every round; the best round of each counts. The cluster is started before the timing,
+as a cluster already runs. The batch job marks and reduces each take (--markers --reduce), the
+extension installed into a throw-away Blender user folder, as the tests do. Prints a table; exits
+1 if a target is missed.
+"""
+
+import argparse
+import os
+import pathlib
+import subprocess
+import sys
+import tempfile
+import time
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+TARGET_JOBS = 1.6  # --jobs 2 against --jobs 1 on two cores
+TARGET_DASK = 1.4  # two Dask workers against --jobs 1
+
+
+def mocap_root():
+    return pathlib.Path(os.environ.get("KEYPOSE_DATA") or REPO.parent / "shared" / "mocap")
+
+
+def install_extension():
+    """A throw-away Blender user folder with the extension built and installed; its path."""
+    user = tempfile.mkdtemp(prefix="keypose-bench-library-")
+    env = dict(os.environ, BLENDER_USER_RESOURCES=user)
+    built = subprocess.run([sys.executable, str(REPO / "scripts" / "build.py"), "--output-dir", user],
+                           capture_output=True, text=True, check=True).stdout.strip().splitlines()[-1]
+    code = (f"import bpy; r = bpy.ops.extensions.package_install_files(filepath={built!r}, "
+            "repo='user_default', enable_on_install=True); assert r == {'FINISHED'}")
+    subprocess.run([sys.executable, "-c", code], capture_output=True, check=True, env=env)
+    return user
+
+
+def timed(command):
+    start = time.perf_counter()
+    done = subprocess.run(command, capture_output=True, text=True, cwd=REPO)
+    seconds = time.perf_counter() - start
+    if done.returncode != 0:
+        sys.exit(f"bench: {' '.join(command[:4])} ... failed ({done.returncode}):\n{done.stderr[-2000:]}")
+    return seconds, done.stdout
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--clips", type=int, default=130, help="takes for python -m core detect (default: all)")
+    ap.add_argument("--batch-clips", type=int, default=40, help="takes for the batch job")
+    ap.add_argument("--rounds", type=int, default=2, help="rounds of the three ways (the best counts)")
+    args = ap.parse_args()
+    import distributed
+
+    takes = sorted(str(p) for p in (mocap_root() / "hdm05").glob("*.amc"))
+    if len(takes) < max(args.clips, args.batch_clips, 40):
+        sys.exit(f"bench: {len(takes)} HDM05 takes in {mocap_root() / 'hdm05'}, fewer than asked for")
+    os.environ["BLENDER_USER_RESOURCES"] = install_extension()  # for the cluster's workers too
+    sys.path.insert(0, str(REPO))  # the cluster's workers import `core`, as in the folder a user runs it
+    detect = [sys.executable, "-m", "core", "detect", *takes[:args.clips], "--json"]
+    batch = [sys.executable, str(REPO / "keypose_addon" / "batch.py"), "--",
+             *[a for take in takes[:args.batch_clips] for a in ("--input", take)], "--markers", "--reduce"]
+    rows = {"python -m core detect": (detect, args.clips), "batch job": (batch, args.batch_clips)}
+    best = {}
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        ways = {"jobs 1": ["--jobs", "1"], "jobs 2": ["--jobs", "2"],
+                "dask": ["--scheduler", cluster.scheduler_address]}
+        for round_ in range(args.rounds):
+            for name, (command, _n) in rows.items():
+                outputs = set()
+                for way, extra in ways.items():
+                    seconds, out = timed(command + extra)
+                    outputs.add(out)
+                    best[name, way] = min(seconds, best.get((name, way), seconds))
+                    print(f"round {round_ + 1}: {name}, {way}: {seconds:.1f} s", file=sys.stderr)
+                if name == "python -m core detect":  # the same key poses every way (less the timings)
+                    assert len({"".join(line.split('"seconds"')[0] for line in out.splitlines())
+                                for out in outputs}) == 1
+    missed = False
+    print(f"{'':<24} {'takes':>5} {'--jobs 1':>9} {'--jobs 2':>9} {'speed-up':>8} {'Dask x2':>8} {'speed-up':>8}")
+    for name, (_command, n) in rows.items():
+        one, two, dask = (best[name, way] for way in ways)
+        missed |= one / two < TARGET_JOBS or one / dask < TARGET_DASK
+        print(f"{name:<24} {n:>5} {one:>8.1f}s {two:>8.1f}s {one / two:>7.2f}x {dask:>7.1f}s {one / dask:>7.2f}x")
+    print(f"(targets: --jobs 2 {TARGET_JOBS}x, Dask {TARGET_DASK}x; best of {args.rounds} rounds; "
+          f"{os.cpu_count()} CPUs; load average {os.getloadavg()[0]:.1f})")
+    return 1 if missed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
