@@ -2,7 +2,7 @@
 `python -m core detect` and the batch job, one after another (--jobs 1) against two worker
 processes (--jobs 2) and a two-worker Dask LocalCluster on the loopback address (--scheduler).
 
-    <bpy venv>/bin/python bench/bench_library.py [--clips 130] [--batch-clips 40] [--rounds 2]
+    <bpy venv>/bin/python bench/bench_library.py [--clips 127] [--batch-clips 40] [--rounds 2]
 
 Run with a Python that has the `bpy` module and dask[distributed]. Each command is run as a user
 runs it, a fresh process timed from start to end (worker start-up included), the three ways side
@@ -52,13 +52,14 @@ def timed(command):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--clips", type=int, default=130, help="takes for python -m core detect (default: all)")
+    ap.add_argument("--clips", type=int, help="takes for python -m core detect (default: all, 127)")
     ap.add_argument("--batch-clips", type=int, default=40, help="takes for the batch job")
     ap.add_argument("--rounds", type=int, default=2, help="rounds of the three ways (the best counts)")
     args = ap.parse_args()
     import distributed
 
     takes = sorted(str(p) for p in (mocap_root() / "hdm05").glob("*.amc"))
+    args.clips = args.clips or len(takes)
     if len(takes) < max(args.clips, args.batch_clips, 40):
         sys.exit(f"bench: {len(takes)} HDM05 takes in {mocap_root() / 'hdm05'}, fewer than asked for")
     os.environ["BLENDER_USER_RESOURCES"] = install_extension()  # for the cluster's workers too
