@@ -1,6 +1,9 @@
 """`python -m core detect|positions|evaluate|report ...` — the core without Blender.
 
 Bad input exits with status 2 and one line on stderr that names the file and what is wrong.
+Many files go to --jobs worker processes or to a Dask cluster (--scheduler), see `pool`: the
+output is the same, in the order of the files (`detect --json`: a JSON line per file); a bad
+file gets its line on stderr, the others go on, and the status is 2 at the end.
 """
 
 import argparse
