@@ -6,15 +6,17 @@ processes (--jobs 2) and a two-worker Dask LocalCluster on the loopback address 
 
 Run with a Python that has the `bpy` module and dask[distributed]. Each command is run as a user
 runs it, a fresh process timed from start to end (worker start-up included), the three ways side
-by side in every round; the best round of each counts. The cluster is started before the timing,
-as a cluster already runs. The batch job marks and reduces each take (--markers --reduce), the
-extension installed into a throw-away Blender user folder, as the tests do. Prints a table; exits
-1 if a target is missed.
+by side in every round; the best round of each counts. The CPU seconds of --jobs 1 and 2 (the
+command and its workers) show what starting the workers costs, whatever else loads the machine.
+The cluster is started before the timing, as a cluster already runs. The batch job marks and
+reduces each take (--markers --reduce), the extension installed into a throw-away Blender user
+folder, as the tests do. Prints a table; exits 1 if a target is missed.
 """
 
 import argparse
 import os
 import pathlib
+import resource
 import subprocess
 import sys
 import tempfile
@@ -42,12 +44,13 @@ def install_extension():
 
 
 def timed(command):
-    start = time.perf_counter()
+    """Wall seconds, CPU seconds of the command and its worker processes (not a cluster's), stdout."""
+    before, start = resource.getrusage(resource.RUSAGE_CHILDREN), time.perf_counter()
     done = subprocess.run(command, capture_output=True, text=True, cwd=REPO)
-    seconds = time.perf_counter() - start
+    seconds, after = time.perf_counter() - start, resource.getrusage(resource.RUSAGE_CHILDREN)
     if done.returncode != 0:
         sys.exit(f"bench: {' '.join(command[:4])} ... failed ({done.returncode}):\n{done.stderr[-2000:]}")
-    return seconds, done.stdout
+    return seconds, after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime, done.stdout
 
 
 def main():
@@ -77,19 +80,22 @@ def main():
             for name, (command, _n) in rows.items():
                 outputs = set()
                 for way, extra in ways.items():
-                    seconds, out = timed(command + extra)
+                    seconds, cpu, out = timed(command + extra)
                     outputs.add(out)
-                    best[name, way] = min(seconds, best.get((name, way), seconds))
-                    print(f"round {round_ + 1}: {name}, {way}: {seconds:.1f} s", file=sys.stderr)
+                    if seconds < best.get((name, way), (float("inf"),))[0]:
+                        best[name, way] = seconds, cpu
+                    print(f"round {round_ + 1}: {name}, {way}: {seconds:.1f} s ({cpu:.1f} CPU s)", file=sys.stderr)
                 if name == "python -m core detect":  # the same key poses every way (less the timings)
                     assert len({"".join(line.split('"seconds"')[0] for line in out.splitlines())
                                 for out in outputs}) == 1
     missed = False
-    print(f"{'':<24} {'takes':>5} {'--jobs 1':>9} {'--jobs 2':>9} {'speed-up':>8} {'Dask x2':>8} {'speed-up':>8}")
+    print(f"{'':<22} {'takes':>5} {'--jobs 1':>9} {'--jobs 2':>9} {'speed-up':>8} {'Dask x2':>8} {'speed-up':>8}"
+          f"   CPU s --jobs 1 / 2")
     for name, (_command, n) in rows.items():
-        one, two, dask = (best[name, way] for way in ways)
+        (one, cpu1), (two, cpu2), (dask, _) = (best[name, way] for way in ways)
         missed |= one / two < TARGET_JOBS or one / dask < TARGET_DASK
-        print(f"{name:<24} {n:>5} {one:>8.1f}s {two:>8.1f}s {one / two:>7.2f}x {dask:>7.1f}s {one / dask:>7.2f}x")
+        print(f"{name:<22} {n:>5} {one:>8.1f}s {two:>8.1f}s {one / two:>7.2f}x {dask:>7.1f}s {one / dask:>7.2f}x"
+              f"   {cpu1:6.1f} / {cpu2:.1f}")
     print(f"(targets: --jobs 2 {TARGET_JOBS}x, Dask {TARGET_DASK}x; best of {args.rounds} rounds; "
           f"{os.cpu_count()} CPUs; load average {os.getloadavg()[0]:.1f})")
     return 1 if missed else 0
