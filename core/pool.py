@@ -44,7 +44,8 @@ def run(task, items, jobs=None, scheduler=None, what="files", then=None, errors=
     as they come (unless not `errors`), a progress bar on a terminal, and a summary line at the end
     when there are several items; `failed(value)` gives the error of a value that is a failure
     (the batch job reports a bad file as a value), for the count."""
-    items, jobs = list(items), jobs or default_jobs()
+    items = list(items)
+    jobs = min(jobs or default_jobs(), max(len(items), 1))
     results = [None] * len(items)
     progress = Progress(len(items), what, stream, errors)
     if scheduler:
