@@ -4,9 +4,9 @@ Both takes are resampled to `ANALYSIS_FPS` and described per frame by body-size-
 heading-aligned poses, their velocities and the pelvis's vertical velocity (`features`), so
 performers of other sizes, rigs and frame rates compare. Dynamic time warping aligns the two
 (`warp_path`), coarse to fine in a band, so a long take needs linear memory. Each reference key
-pose is carried along the path; one whose phase lies outside the target (the path piles it onto
-the target's first or last frame) has no counterpart. The mean cost along the path says how
-alike the takes are: above `SAME_MOVEMENT_COST` they are probably not the same movement.
+pose is carried along the path; one whose phase lies outside the target has no counterpart (see
+`Alignment.has_counterpart`). The mean cost along the path says how alike the takes are: above
+`SAME_MOVEMENT_COST` they are probably not the same movement.
 """
 
 from dataclasses import dataclass
@@ -23,6 +23,9 @@ RADIUS = 8  # analysis frames either side of the coarse path searched at the fin
 FULL_CELLS = 40_000  # below this many cells, one full DTW without a coarser level
 SAME_MOVEMENT_COST = 1.0  # alignment cost above which a warning says "not the same movement"
 # (the equal-error point on half the HDM05 classes, checked on the other: bench/bench_propagate.py)
+LOST_COST = 2.5  # a key pose carried at more than this many times the path's mean cost is lost
+# (HDM05 bd -> bk hits reach 1.9, cut noisy synthetic takes' lost key poses 3.2 and up; bk -> bd
+# is the held-out check, bench/bench_propagate.py)
 
 POSE_POINTS = tuple(p for p in BODY_POINTS if p != "pelvis")
 
@@ -184,6 +187,7 @@ class Alignment:
 
     path: np.ndarray  # (L, 2) analysis frames (i of A, j of B)
     cost: float  # mean cost along the path, in units of the takes' spread (see `spread`)
+    local: np.ndarray  # (L,) the cost of each cell of the path, in the same unit
     fps_a: float
     fps_b: float
     n_a: int
@@ -193,13 +197,16 @@ class Alignment:
     @classmethod
     def of(cls, motion_a, motion_b, rate=ANALYSIS_FPS):
         fa, fb = features(motion_a, rate=rate), features(motion_b, rate=rate)
-        path, cost = warp_path(fa, fb)
+        path, _ = warp_path(fa, fb)
+        local = np.linalg.norm(fa[path[:, 0]] - fb[path[:, 1]], axis=1)
         scale = np.sqrt(spread(fa) * spread(fb))
-        cost = cost / scale if scale > 0 else (0.0 if cost == 0 else np.inf)  # still takes
-        return cls(path, cost, motion_a.fps, motion_b.fps, motion_a.n_frames, motion_b.n_frames, rate)
+        local = local / scale if scale > 0 else np.where(local == 0, 0.0, np.inf)  # still takes
+        return cls(path, float(local.mean()), local, motion_a.fps, motion_b.fps, motion_a.n_frames,
+                   motion_b.n_frames, rate)
 
     def reversed(self):
-        return Alignment(self.path[:, ::-1], self.cost, self.fps_b, self.fps_a, self.n_b, self.n_a, self.rate)
+        return Alignment(self.path[:, ::-1], self.cost, self.local, self.fps_b, self.fps_a, self.n_b, self.n_a,
+                         self.rate)
 
     def carry(self, frames):
         """Frames of A (0-based) mapped onto B, through the mean B frame of each A analysis frame."""
@@ -213,16 +220,23 @@ class Alignment:
         return np.clip(np.round(mapped), 0, self.n_b - 1).astype(np.int64)
 
     def has_counterpart(self, frames):
-        """For frames of A: False where the path piles that phase, with others, onto B's first or
-        last frame (B starts later or ends earlier than A)."""
+        """For frames of A: False where that phase lies outside B (B starts later or ends earlier).
+
+        The path must put such a phase somewhere: it piles it, with others, onto B's first or last
+        frame, or, where B stands still there, spreads it over still frames unlike it. So a frame
+        is lost when its row is piled onto B's first or last frame, or when its best cell on the
+        path costs more than `LOST_COST` times the path's mean cost.
+        """
         rows = np.clip(np.round(np.asarray(frames, dtype=np.float64) * (self.rate / self.fps_a)),
                        0, self.path[-1, 0]).astype(np.int64)
-        piled = np.zeros(self.path[-1, 0] + 1, dtype=bool)
+        lost = np.zeros(self.path[-1, 0] + 1, dtype=bool)
         for column in (0, self.path[-1, 1]):
             on = self.path[self.path[:, 1] == column, 0]
             if len(on) > 1:
-                piled[on] = True
-        return ~piled[rows]
+                lost[on] = True
+        best = np.full(len(lost), np.inf)
+        np.minimum.at(best, self.path[:, 0], self.local)
+        return ~(lost[rows] | (best[rows] > LOST_COST * self.cost))
 
 
 @dataclass

@@ -53,14 +53,36 @@ def test_a_copy_aligns_to_itself_frame_for_frame_with_zero_cost():
     assert result.cost < 1e-6 and result.unmatched.size == 0
 
 
-def test_a_take_that_starts_later_has_no_counterpart_for_the_early_key_pose():
-    a, keys = synth.keypose_motion(n_keyposes=6, seed=11)
-    start = int(keys[0]) + 60  # cut just after the first key pose
-    result = propagate(a, keys, a.frames(start, a.n_frames))
-    np.testing.assert_array_equal(result.unmatched, keys[:1])
-    assert np.abs(result.frames - (keys[1:] - start)).max() <= 3
-    np.testing.assert_array_equal(result.sources, keys[1:])
+def noisy(motion, sigma, seed):
+    """`motion` with seeded Gaussian noise of `sigma` metres on every position, as capture has."""
+    noise = np.random.default_rng(seed).normal(0.0, sigma, motion.positions.shape)
+    return Motion(motion.positions + noise, motion.names, motion.parents, motion.fps, motion.label)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("sigma", [1e-4, 2e-3])
+@pytest.mark.parametrize("cut", ["starts later", "ends earlier"])
+def test_a_cut_noisy_take_has_no_counterpart_for_the_key_pose_outside_it(cut, sigma, seed):
+    clean, keys = synth.keypose_motion(n_keyposes=6, seed=11)
+    a, b = noisy(clean, sigma, seed), noisy(clean, sigma, seed + 100)
+    if cut == "starts later":  # cut 60 frames (half a second) after the first key pose
+        start, outside = int(keys[0]) + 60, keys[:1]
+        b = b.frames(start, b.n_frames)
+    else:  # cut 60 frames before the last key pose
+        start, outside = 0, keys[-1:]
+        b = b.frames(0, int(keys[-1]) - 60)
+    result = propagate(a, keys, b)
+    np.testing.assert_array_equal(result.unmatched, outside)
+    inside = np.setdiff1d(keys, outside)
+    np.testing.assert_array_equal(result.sources, inside)
+    assert np.abs(result.frames - (inside - start)).max() <= 3
     assert any("1 key pose(s)" in w and "outside this take" in w for w in result.warnings)
+
+
+def test_a_phase_piled_onto_the_targets_first_or_last_frame_has_no_counterpart_however_alike():
+    path = np.array([(0, 0), (1, 0), (2, 0), (3, 1), (4, 2), (5, 3), (6, 3)])  # rows 0-2 on B's first
+    alignment = Alignment(path, 0.1, np.full(len(path), 0.1), 30.0, 30.0, 7, 4)  # frame, 5-6 on its last
+    np.testing.assert_array_equal(alignment.has_counterpart(range(7)), [0, 0, 0, 1, 1, 0, 0])
 
 
 def test_another_movement_costs_far_more_than_a_warped_copy():
