@@ -39,17 +39,21 @@ SECONDS_GOAL = 1.0
 
 
 def carried_scores(clips, alignments, keys, tolerance):
-    """{direction: Match} and {class: Match} of `keys` ({clip: frames}) carried along each pair."""
-    by_direction, by_class = {}, {}
+    """{direction: Match} and {class: Match} of `keys` ({clip: frames}) carried along each pair,
+    and {direction: (key poses reported unmatched, how many of them would have hit if carried)}."""
+    by_direction, by_class, unmatched = {}, {}, {}
     for (i, j), alignment in alignments.items():
         for al, src, dst in ((alignment, i, j), (alignment.reversed(), j, i)):
             (name, entry, motion), (_, target_entry, target) = clips[src], clips[dst]
             result = propagate(motion, keys[name], target, alignment=al)
             m = match(result.frames, target_entry["keyposes"], tolerance)
             direction = f"{entry['actor']} -> {target_entry['actor']}"
+            lost_hits = match(al.carry(result.unmatched), target_entry["keyposes"], tolerance).hits
+            n, hits = unmatched.get(direction, (0, 0))
+            unmatched[direction] = (n + len(result.unmatched), hits + lost_hits)
             by_direction[direction] = by_direction.get(direction, Match(0, 0, 0)) + m
             by_class[entry["class"]] = by_class.get(entry["class"], Match(0, 0, 0)) + m
-    return by_direction, by_class
+    return by_direction, by_class, unmatched
 
 
 def warning_rates(clips):
@@ -101,14 +105,17 @@ def main():
     print(f"{len(pairs)} pairs of takes of one class by different actors, carried both ways, ±{tolerance} frames")
     print(f"{'reference key poses':<22} {'direction':<10} {'Recall':>7} {'Precision':>9} {'F':>6} {'hits':>5} "
           f"{'carried':>7} {'truth':>6}")
-    per_class, overall = {}, None
+    per_class, unmatched, overall = {}, {}, None
     for label, keys in (("ground truth", truth), ("semantic detector", semantic)):
-        by_direction, per_class[label] = carried_scores(clips, alignments, keys, tolerance)
+        by_direction, per_class[label], unmatched[label] = carried_scores(clips, alignments, keys, tolerance)
         by_direction["both"] = sum(by_direction.values(), Match(0, 0, 0))
         overall = overall or by_direction["both"]
         for direction, m in by_direction.items():
             print(f"{label:<22} {direction:<10} {100 * m.recall:7.1f} {100 * m.precision:9.1f} "
                   f"{100 * m.f_measure:6.1f} {m.hits:5d} {m.n_detected:7d} {m.n_truth:6d}")
+    print("\nKey poses reported unmatched (outside the target), and how many would have hit if carried:")
+    for label, rows in unmatched.items():
+        print(f"  {label:<22} " + "; ".join(f"{d} {n} ({hits} would hit)" for d, (n, hits) in rows.items()))
     print("\nF per class (%):")
     for cls in sorted(per_class["ground truth"]):
         print(f"  {cls:<30} truth {100 * per_class['ground truth'][cls].f_measure:5.1f}   "
