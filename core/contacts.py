@@ -6,6 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import MappingError
+from .motion import upright
 from .skeleton import body_size, map_motion
 
 CONTACT_POINTS = ("foot_l", "toe_l", "foot_r", "toe_r")
@@ -33,6 +34,8 @@ def find_contacts(motion, body_map=None, height=0.03, speed=0.15, min_duration_s
     if not any(p.startswith("foot") for p in found):
         raise MappingError(["foot_l", "foot_r"], "contacts need the feet: cannot find foot_l or foot_r "
                            "(set them by hand, body-point override)")
+    if "pelvis" in mapping and "head" in mapping:  # heights along the character's up (motion.upright)
+        motion = upright(motion, mapping["pelvis"], mapping["head"])[0]
     size = body_size(motion, mapping)
     fps = motion.fps
     reach = max(1, int(round(fps / 120)))

@@ -35,7 +35,6 @@ class ActionAnimation(Animation):
     def __init__(self, obj, frame_start, frame_end, sample, written=None):
         self.obj, self.frame_start, self.frame_end = obj, frame_start, frame_end
         self.sample, self.written = sample, written
-        self.scale = unit_scale()
         self.fcurves = None  # the F-curves read, then those written
 
     def read_channels(self):
@@ -53,13 +52,8 @@ class ActionAnimation(Animation):
                           handles=(left + offset, right + offset))
 
     def measure(self, first, last):
-        positions = self.sample(self.frame_start + first, self.frame_start + last).positions
-        return positions if self.scale == 1.0 else positions * self.scale
-
-
-def unit_scale():
-    """Metres of the real world per Blender unit: the scene's unit scale."""
-    return float(bpy.context.scene.unit_settings.scale_length)
+        """Real metres, as `sample` gives them (`sampling.in_metres`)."""
+        return self.sample(self.frame_start + first, self.frame_start + last).positions
 
 
 def read_channels(obj, frame_start, frame_end):
@@ -77,7 +71,7 @@ def read_channels(obj, frame_start, frame_end):
         keys = [k if k in modelled else None for k in keys]
     values = sampling.continuous_samples(fcurves, np.arange(frame_start, frame_end + 1, dtype=np.float64),
                                          dtype=np.float32)  # as Blender keeps them
-    scale = unit_scale()
+    scale = sampling.metres_per_unit(bpy.context.scene)
     sensitivity, influence = _reach(obj, keys)
     positions = None if model is None else _poser(model, keys, scale)
     return fcurves, Channels(values, sensitivity * scale, influence, positions, not_exact)

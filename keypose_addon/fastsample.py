@@ -18,7 +18,7 @@ from ..core.errors import MotionError
 from ..core.fcurves import TimeMaps, on_every_key
 from ..core.posefk import BONE_PROPS, OBJECT_PROPS, PROP_SIZES, ArmatureModel
 from .actions import SLOTTED, action_fcurves, object_action
-from .sampling import bone_hierarchy, motion_of, read_co, read_keys, require_armature, require_frame_range
+from .sampling import bone_hierarchy, in_metres, motion_of, read_co, read_keys, require_armature, require_frame_range
 
 BONE_PATH = re.compile(r'^pose\.bones\["((?:[^"\\]|\\.)*)"\](.*)$')
 
@@ -43,7 +43,8 @@ def exact_reason(obj, frame_start, frame_end):
 def sample_fast(obj, frame_start, frame_end):
     """The Motion `sampling.sample_exact` gives, computed from the action; raises NotExact."""
     model, channels = armature_model(obj, frame_start, frame_end)
-    return motion_of(obj, model.positions(channels, n_frames=frame_end - frame_start + 1))
+    positions = model.positions(channels, n_frames=frame_end - frame_start + 1)
+    return motion_of(obj, in_metres(positions, bpy.context.scene), frame_start)
 
 
 def armature_model(obj, frame_start, frame_end, evaluate=True):

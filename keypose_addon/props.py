@@ -46,16 +46,17 @@ def target_property():
 
 
 def reduce_properties():
-    """How keypose.reduce chooses its frames: the same properties on the operator and the panel."""
+    """How keypose.reduce chooses its frames: the same properties on the operator and the panel.
+    Their limits bound the sliders only (soft): the API refuses a value out of range by name."""
     return {
         "reduce_mode": EnumProperty(name="Keep", description="Which frames the reduction keeps",
                                     items=REDUCE_MODE_ITEMS, default='KEY_POSES'),
-        "max_error_cm": FloatProperty(name="Max Error (cm)", default=1.0, min=0.001, soft_max=10.0,
+        "max_error_cm": FloatProperty(name="Max Error (cm)", default=1.0, soft_min=0.001, soft_max=10.0,
                                       description="No joint may be further than this from the original, "
                                                   "as Blender plays the result"),
-        "reduce_frames": IntProperty(name="Frames", default=100, min=2,
+        "reduce_frames": IntProperty(name="Frames", default=100, soft_min=2,
                                      description="How many frames to keep (with the key poses)"),
-        "reduce_ratio": FloatProperty(name="Ratio", default=0.1, min=0.001, max=1.0, subtype='FACTOR',
+        "reduce_ratio": FloatProperty(name="Ratio", default=0.1, soft_min=0.001, soft_max=1.0, subtype='FACTOR',
                                       description="Which share of the frames to keep"),
         "keep_contacts": BoolProperty(name="Keep Foot Contacts", default=False,
                                       description="Keep the start and end of every foot contact, so reduced "
@@ -63,22 +64,28 @@ def reduce_properties():
     }
 
 
-def _param_property(params, name):
-    """A Blender property for detector parameters that share a name: first default, union of ranges."""
+def _param_property(params, name, clamp=True):
+    """A Blender property for detector parameters that share a name: first default, union of ranges.
+
+    Without `clamp` the range only bounds the slider: Blender would clamp a value a script gives
+    to a hard limit silently, and the core's error would then name a value nobody gave."""
     first = params[0]
     text = "; ".join(sorted({f"{p.description} ({p.unit})" if p.unit else p.description for p in params}))
     kind, cast = (IntProperty, int) if first.integer else (FloatProperty, float)
-    return kind(name=name.replace("_", " ").title(), description=text, default=cast(first.default),
-                min=cast(min(p.minimum for p in params)), max=cast(max(p.maximum for p in params)))
+    lo, hi = cast(min(p.minimum for p in params)), cast(max(p.maximum for p in params))
+    limits = {"min": lo, "max": hi} if clamp else {"soft_min": lo, "soft_max": hi}
+    return kind(name=name.replace("_", " ").title(), description=text, default=cast(first.default), **limits)
 
 
 def param_properties():
     """The operator's parameters: one property per distinct name across the detectors.
 
     Methods that share a name share the property. The operator passes a parameter only when
-    it is set, so a method gets its own default otherwise, and the core checks its own range.
+    it is set, so a method gets its own default otherwise, and the core checks its own range
+    (the property does not clamp: the error names the value given).
     """
-    return {name: _param_property([p for _, p in owners], name) for name, owners in params_by_name().items()}
+    return {name: _param_property([p for _, p in owners], name, clamp=False)
+            for name, owners in params_by_name().items()}
 
 
 def method_param(method, name):

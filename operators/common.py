@@ -2,6 +2,7 @@
 
 from ..core.errors import KeyposeError
 from ..keypose_addon import guards
+from ..keypose_addon.actions import missing_action
 
 
 def target_armatures(context):
@@ -23,10 +24,11 @@ def poll_armature(cls, context, needs_action=True):
         cls.poll_message_set("Select an armature")
         return False
     if needs_action:
-        armatures = [o for o in armatures if has_action(o)]
-        if not armatures:
-            cls.poll_message_set("The armature has no action")
+        playing = [o for o in armatures if has_action(o)]
+        if not playing:
+            cls.poll_message_set(missing_action(armatures[0], "to work on"))
             return False
+        armatures = playing
     if all(guards.refusal(o) for o in armatures):
         cls.poll_message_set(guards.refusal(armatures[0]))
         return False

@@ -86,6 +86,8 @@ class Detector:
 
     def detect(self, motion, body_map=None):
         """Key poses of `motion`; `body_map` maps body points to joint names (auto if None)."""
+        from ..errors import MappingError
+        from ..motion import upright
         from ..skeleton import map_motion
 
         if motion.n_frames < self.min_frames:
@@ -95,8 +97,13 @@ class Detector:
             )
         mapping, evidence, warnings = {}, {}, []
         if self.body_points:
-            found = map_motion(motion, body_map,
-                               required=[p for p in self.body_points if p not in OPTIONAL_POINTS])
+            try:
+                found = map_motion(motion, body_map,
+                                   required=[p for p in self.body_points if p not in OPTIONAL_POINTS])
+            except MappingError as error:
+                free = [name for name, cls in DETECTORS.items() if not cls.body_points]
+                raise MappingError(error.missing, f"{error}; or use a method that needs no body points: "
+                                   + ", ".join(free)) from None
             mapping, evidence, warnings = found.points, found.evidence, list(found.warnings)
             lacking = [p for p in self.body_points if p not in mapping]
             if lacking:
@@ -106,10 +113,13 @@ class Detector:
             motion.require_finite([motion.index(j) for j in mapping.values()])
         else:
             motion.require_finite()
+        note = None
+        if "pelvis" in mapping and "head" in mapping:
+            motion, note = upright(motion, mapping["pelvis"], mapping["head"])
         result = self._detect(motion, mapping)
         result.body_points = {p: mapping[p] for p in self.body_points if p in mapping}
         result.evidence = {p: evidence[p] for p in result.body_points}
-        result.warnings = warnings + list(result.warnings)
+        result.warnings = warnings + list(result.warnings) + ([note] if note else [])
         return result
 
     def _detect(self, motion, mapping):
@@ -117,7 +127,7 @@ class Detector:
 
     def result(self, motion, frames, scores, curve=None, threshold=None, warnings=()):
         return KeyPoses(frames, scores, curve, threshold, self.name, dict(self.values),
-                        motion.n_frames, motion.fps, warnings=list(warnings))
+                        motion.n_frames, motion.fps, warnings=list(warnings), frame_start=motion.frame_start)
 
     def frames_of(self, seconds, fps):
         """A duration in seconds as a whole number of frames, at least 1."""
