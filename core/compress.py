@@ -59,7 +59,7 @@ class Result:
 
 
 def reduce_animation(animation, frames, max_error_cm=None, n_frames=None, contacts_of=None,
-                     play_original=False, warnings=None, frame_start=0):
+                     play_original=False, warnings=None, frame_start=0, per_frame=1):
     """Reduce `animation` to keys on `frames` (key poses) and the frames a target asks for.
 
     With `max_error_cm` the frames are refined until the model's error is within the bound, each
@@ -69,7 +69,8 @@ def reduce_animation(animation, frames, max_error_cm=None, n_frames=None, contac
     ends of the contacts that `contacts_of(original positions (T, J, 3))` finds are pinned;
     without a bound or `n_frames` the contacts are then refined to CONTACT_ERROR_CM on their
     foot. The original is the model's where that is exact, else (or with `play_original`) what
-    `animation.measure` plays before writing. Warnings name frames as frame_start + index.
+    `animation.measure` plays before writing. Warnings name frames as frame_start + index /
+    per_frame (`per_frame` rows a frame: an animation keyed between frames is reduced on them).
     """
     warnings = [] if warnings is None else warnings
     channels = animation.read_channels()
@@ -105,7 +106,7 @@ def reduce_animation(animation, frames, max_error_cm=None, n_frames=None, contac
         del reduction  # its curves and errors, freed before the take is measured
         return Result(kept, measured_errors(animation, original_at, n), contacts)
     errors = measured_errors(animation, original_at, n)
-    errors = _meet_bound(animation, reduction, original_at, bound, errors, warnings, frame_start)
+    errors = _meet_bound(animation, reduction, original_at, bound, errors, warnings, frame_start, per_frame)
     return Result(reduction.frames, errors, contacts)
 
 
@@ -118,15 +119,15 @@ def _bound(max_error_cm, n_frames, contacts, shape):
     return None, DEFAULT_TOLERANCE_CM
 
 
-def _meet_bound(animation, reduction, original_at, bound, errors, warnings, frame_start):
+def _meet_bound(animation, reduction, original_at, bound, errors, warnings, frame_start, per_frame):
     """Key more where the measured `errors` exceed the bound, write, measure, until they do not:
     the errors last measured."""
     for _ in range(MAX_MEASURED_ROUNDS):
         if (errors <= bound).all():
             break
         if not reduction.fix(errors, bound):
-            worst = frame_start + int(np.argmax((errors - bound).max(axis=1)))
-            warnings.append(f"the error bound cannot be met on frame {worst}, even with every channel "
+            worst = frame_start + int(np.argmax((errors - bound).max(axis=1))) / per_frame
+            warnings.append(f"the error bound cannot be met on frame {worst:.10g}, even with every channel "
                             "keyed there")
             break
         animation.write_keys(reduction)

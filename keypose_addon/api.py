@@ -22,7 +22,7 @@ from ..core.detectors import detect as core_detect
 from ..core.errors import KeyposeError, MotionError
 from ..core.propagate import propagate as core_propagate
 from ..core.skeleton import BODY_POINTS
-from . import compression, fastsample, guards, sampling, writing
+from . import compression, fastsample, guards, reference, sampling, subframes, writing
 from .actions import action_fcurves, assign_action, copy_without_keys, object_action
 
 REDUCED_SUFFIX = ".keyposes"
@@ -38,25 +38,38 @@ def frame_range(obj, frame_start=None, frame_end=None):
     return int(frame_start), int(frame_end)
 
 
-def sample(obj, frame_start=None, frame_end=None, exact=None, progress=None, warnings=None):
+def sample(obj, frame_start=None, frame_end=None, exact=None, progress=None, warnings=None, per_frame=1):
     """World positions of `obj`'s bone heads (metres, Z up) as a core Motion.
 
     `exact=None` evaluates the action in numpy where that is exact for the rig, else plays the
     scene frame by frame and appends why to `warnings` (a list, if given); `exact=True` always
     plays frame by frame; `exact=False` always evaluates, or raises `fastsample.NotExact`.
+    `per_frame` samples a frame (2: every half frame, for an action keyed between frames).
     """
     sampling.require_armature(obj)
     start, end = frame_range(obj, frame_start, frame_end)
+    if not (isinstance(per_frame, int) and per_frame >= 1):
+        raise KeyposeError(f"per_frame must be a whole number of samples a frame (1 or more), not {per_frame!r}")
+    return _sample(obj, start, end, subframes.grid(start, end, per_frame), exact, progress, warnings)
+
+
+def sample_times(obj, times, exact=None, progress=None, warnings=None):
+    """`sample` at the scene times `times` (sorted, at least one; between frames too)."""
+    return _sample(obj, int(np.floor(times[0])), int(np.ceil(times[-1])), times, exact, progress, warnings)
+
+
+def _sample(obj, start, end, times, exact, progress, warnings):
+    """`sample` at `times` within the frames start..end."""
     if exact is not True:
         try:
-            return fastsample.sample_fast(obj, start, end)
+            return fastsample.sample_fast(obj, start, end, times)
         except fastsample.NotExact as error:
             if exact is False:
                 raise
             note = f"sampled frame by frame (slow): {error.reason}"
             if warnings is not None and note not in warnings:
                 warnings.append(note)
-    return sampling.sample_exact(obj, start, end, progress)
+    return sampling.sample_exact(obj, start, end, progress, times)
 
 
 def detect(obj, method=DEFAULT_METHOD, frame_start=None, frame_end=None, body_map=None, exact=None,
@@ -71,6 +84,8 @@ def detect(obj, method=DEFAULT_METHOD, frame_start=None, frame_end=None, body_ma
     start, end = frame_range(obj, frame_start, frame_end)
     notes = []
     motion = sample(obj, start, end, exact, progress, warnings=notes)
+    between = subframes.detection_note(action_fcurves(*object_action(obj)), start, end)  # HOOK sub-frames
+    notes += [between] if between else []
     keyposes = core_detect(motion, method, body_map=body_map, **params)
     keyposes.warnings[:0] = notes
     keyposes.frame_start = start
@@ -166,9 +181,14 @@ def reduce(obj, keyposes=None, in_place=False, max_error_cm=None, n_frames=None,
     only, refines the planted foot to core.contacts.CONTACT_ERROR_CM) so feet do not slide.
 
     Writes into a copy of the action named `<action>.keyposes` that the armature then plays;
-    the original keeps a fake user. `in_place` changes the action itself (keeping a copy until it
-    is done: a failure half-way puts the action back as it was). The error is the
-    joint-position error of the result against the original on the whole range.
+    the original keeps a fake user. `in_place` changes the action itself, and keeps the
+    original as `<action>.original` with a fake user, the way back (a failure half-way puts the
+    action back as it was). The error is the joint-position error of the result against the
+    original on the whole range (between frames too, where the action has keys between them).
+    An action Keypose reduced is reduced again from its original mocap, and measured against
+    it (`reference`); the report names the reference action, and whether it is itself reduced.
+    The report's frames are scene frames (12.5 a half frame, where the action has keys between
+    frames: it is reduced, keyed and measured on the grid of its keys, `subframes`).
     `keyposes=None` takes those `detect` remembered; `exact` is `sample`'s.
     Errors are centimetres of the real world (Blender units times the scene's unit scale).
     Returns a dict for reports.
@@ -183,22 +203,29 @@ def reduce(obj, keyposes=None, in_place=False, max_error_cm=None, n_frames=None,
     guards.require_local(action)
     first = first_frame(keyposes)
     last = first + keyposes.n_frames - 1
-    warnings = []
+    source = reference.find(obj, action, slot)  # HOOK reference: the action read and measured against
+    warnings = [] if source.note is None else [source.note]
     keys_before = writing.key_count(action_fcurves(action, slot))
-    fake_user = action.use_fake_user
+    fake_users = [(a, a.use_fake_user) for a in {action, source.action}]
     backup = action.copy() if in_place else None  # what a failure half-way puts back: never half-written keys
     try:
         def contacts_of(positions):
-            return find_contacts(sampling.motion_of(obj, positions), body_map(obj))
+            motion = sampling.motion_of(obj, positions, 1.0 / animation.timeline.per_frame)
+            return find_contacts(motion, body_map(obj))
 
         def written(fcurves):
-            return fcurves if in_place else _copy_action(obj, action, slot, fcurves, first, last)
+            if in_place:
+                return _matching(action_fcurves(action, slot), fcurves)
+            action.use_fake_user = True  # the action played before stays, whichever the copy is made from
+            return _copy_action(obj, source.action, slot, fcurves, first, last)
 
         animation = compression.ActionAnimation(
-            obj, first, last, lambda start, end: sample(obj, start, end, exact, progress, warnings), written)
-        result = reduce_animation(animation, keyposes.frames, max_error_cm, n_frames,
+            obj, first, last, lambda times: sample_times(obj, times, exact, progress, warnings), written,
+            lambda: reference.playing(obj, source.action), warnings)
+        timeline = animation.timeline
+        result = reduce_animation(animation, timeline.rows(keyposes.frames), max_error_cm, n_frames,
                                   contacts_of if keep_contacts else None, play_original=exact is True,
-                                  warnings=warnings, frame_start=first)
+                                  warnings=warnings, frame_start=first, per_frame=timeline.per_frame)
     except BaseException:
         if in_place:
             _put_back(action, backup)
@@ -208,19 +235,22 @@ def reduce(obj, keyposes=None, in_place=False, max_error_cm=None, n_frames=None,
                 assign_action(obj, action, slot)
                 if playing is not None:
                     bpy.data.actions.remove(playing)
-            action.use_fake_user = fake_user
+            for a, fake_user in fake_users:
+                a.use_fake_user = fake_user
         raise
     reduced = object_action(obj)[0]
-    if backup is not None:
-        bpy.data.actions.remove(backup)
+    measured_against = _record_reference(reduced, source.action, backup)
     errors, contacts = result.errors_cm, result.contacts
+    offsets = timeline.offsets
     mean_cm, max_cm = float(errors.mean(dtype=np.float64)), float(errors.max())
     report = {
         "object": obj.name, "action": reduced.name, "source_action": action.name,
-        "frames_kept": [first + f for f in result.frames], "keys_before": keys_before,
+        "frames_kept": [first + f for f in offsets(result.frames)], "keys_before": keys_before,
         "keys_after": writing.key_count(action_fcurves(*object_action(obj))),
         "mean_error_cm": mean_cm, "max_error_cm": max_cm, "max_error_bound_cm": max_error_cm,
-        "contacts": [{"point": c.point, "start": first + c.start, "end": first + c.end} for c in contacts],
+        "reference_action": measured_against.name, "reference_is_reduced": source.reduced,
+        "contacts": [{"point": c.point, "start": first + offsets([c.start])[0], "end": first + offsets([c.end])[0]}
+                     for c in contacts],
         "warnings": list(dict.fromkeys(warnings)),  # each measured window says the same
     }
     _remember_reduction(obj, report)
@@ -258,6 +288,25 @@ def _put_back(action, backup):
     backup.name, backup.use_fake_user = name, fake_user
 
 
+def _record_reference(reduced, original, backup):
+    """Record on the `reduced` action the `original` it was reduced from; in place, where that
+    is the action itself, its `backup` is kept as the original (the way back), else dropped.
+    The action that holds what the result was measured against."""
+    if backup is not None and original is reduced:
+        reference.keep_backup(reduced, backup)
+        return backup
+    if backup is not None:
+        bpy.data.actions.remove(backup)
+    reference.record(reduced, original)
+    return original
+
+
+def _matching(fcurves, read):
+    """The F-curves of `fcurves` that animate what the F-curves `read` do, in their order."""
+    by_path = {(fc.data_path, fc.array_index): fc for fc in fcurves}
+    return [by_path[fc.data_path, fc.array_index] for fc in read]
+
+
 def _copy_action(obj, action, slot, fcurves, first, last):
     """The copy of `action` that `obj` then plays (the original keeps a fake user): its F-curves
     that match `fcurves`, in their order. Without the keys where it can (`copy_without_keys`)."""
@@ -271,8 +320,7 @@ def _copy_action(obj, action, slot, fcurves, first, last):
         copied = action_fcurves(*object_action(obj))
     else:
         copied = thin[1]
-    by_path = {(fc.data_path, fc.array_index): fc for fc in copied}
-    return [by_path[fc.data_path, fc.array_index] for fc in fcurves]
+    return _matching(copied, fcurves)
 
 
 def _remember(obj, keyposes):

@@ -1,7 +1,8 @@
 """The Blender side of compression: an action's F-curves as a core `compress.Animation`.
 
-Every animated F-curve is a channel, sampled on every frame of the range and made continuous
-(`sampling.continuous_samples`). The rig model is the fast sampler's `ArmatureModel`; where it
+Every animated F-curve is a channel, sampled on every row of the range and made continuous
+(`sampling.continuous_samples`): a row a frame, or the grid of a sub-frame action's keys
+(`subframes.Timeline`). The rig model is the fast sampler's `ArmatureModel`; where it
 is not exact for the rig (constraints, drivers ...) the reduction estimates the error from the
 channels, and the measurement after writing (by playing the action) has the last word.
 
@@ -13,6 +14,7 @@ one. The armature object's own transforms move every joint. All of it times the 
 Lengths are metres of the real world: Blender units times the scene's unit scale.
 """
 
+from contextlib import nullcontext
 from dataclasses import replace
 
 import bpy
@@ -20,40 +22,49 @@ import numpy as np
 
 from ..core.compress import Animation, Channels
 from ..core.posefk import BONE_PROPS, OBJECT_PROPS, PROP_SIZES
-from . import fastsample, sampling, writing
+from . import fastsample, sampling, subframes, writing
 from .actions import action_fcurves, object_action
 from .sampling import bone_hierarchy
 
 
 class ActionAnimation(Animation):
-    """The action animating `obj` on scene frames frame_start..frame_end, for `compress`.
+    """The action animating `obj` on scene frames frame_start..frame_end, for `compress`, on the
+    rows of `self.timeline`: every frame, or the grid of a sub-frame action's keys.
 
-    `measure(first, last)` plays it as `sample(obj, scene first, scene last)` does (a Motion);
+    `measure(first, last)` plays rows first..last as `sample(scene times)` does (a Motion);
     the first `write_keys` writes into the F-curves `written(F-curves read)` gives (a copy of
-    the action, or the ones read), so the original is played until then."""
+    the action, or the ones read), so the original is played until then. The original is read
+    and played under `source()` (a context manager: `reference.playing` lets the armature play
+    the original mocap of an action Keypose reduced before)."""
 
-    def __init__(self, obj, frame_start, frame_end, sample, written=None):
-        self.obj, self.frame_start, self.frame_end = obj, frame_start, frame_end
-        self.sample, self.written = sample, written
+    def __init__(self, obj, frame_start, frame_end, sample, written=None, source=nullcontext, warnings=None):
+        self.obj, self.sample, self.written, self.source = obj, sample, written, source
         self.scale = unit_scale()
         self.fcurves = None  # the F-curves read, then those written
+        with source():  # HOOK sub-frames: the grid of the original's keys
+            self.timeline = subframes.timeline(action_fcurves(*object_action(obj)), frame_start, frame_end,
+                                               [] if warnings is None else warnings)
 
     def read_channels(self):
-        self.fcurves, channels = read_channels(self.obj, self.frame_start, self.frame_end)
+        with self.source():  # HOOK reference
+            self.fcurves, channels = read_channels(self.obj, self.timeline)
         return channels
 
     def write_keys(self, reduction):
-        """Key every channel as the reduction has it: its kept frames, FREE fitted handles."""
+        """Key every channel as the reduction has it: its kept rows at their scene times, FREE
+        fitted handles."""
         if self.written is not None:
-            self.fcurves, self.written = self.written(self.fcurves), None
-        offset = np.array([self.frame_start, 0.0])
+            self.fcurves, self.written, self.source = self.written(self.fcurves), None, nullcontext
+        per_frame, start = self.timeline.per_frame, self.timeline.frame_start
+        scale, offset = np.array([1.0 / per_frame, 1.0]), np.array([start, 0.0])
         for c, fc in enumerate(self.fcurves):
             frames, values, left, right = reduction.channel_keys(c)
-            writing.rekey(fc, frames + self.frame_start, values, 'BEZIER', 'FREE',
-                          handles=(left + offset, right + offset))
+            writing.rekey(fc, frames / per_frame + start, values, 'BEZIER', 'FREE',
+                          handles=(left * scale + offset, right * scale + offset))
 
     def measure(self, first, last):
-        positions = self.sample(self.frame_start + first, self.frame_start + last).positions
+        with self.source():  # HOOK reference: the original until the first write
+            positions = self.sample(self.timeline.times[first:last + 1]).positions
         return positions if self.scale == 1.0 else positions * self.scale
 
 
@@ -62,21 +73,22 @@ def unit_scale():
     return float(bpy.context.scene.unit_settings.scale_length)
 
 
-def read_channels(obj, frame_start, frame_end):
-    """(the animated F-curves, their core `Channels`) of the action that animates `obj`, on
-    frames frame_start..frame_end, in metres of the real world."""
+def read_channels(obj, timeline):
+    """(the animated F-curves, their core `Channels`) of the action that animates `obj`, on the
+    rows of `timeline`, in metres of the real world."""
     action, slot = object_action(obj)
     fcurves = [fc for fc in action_fcurves(action, slot) if len(fc.keyframe_points)]
+    frame_start, frame_end = timeline.frame_start, int(np.ceil(timeline.times[-1]))
     try:
-        model, modelled = fastsample.armature_model(obj, frame_start, frame_end, evaluate=False)
+        model, modelled = fastsample.armature_model(obj, frame_start, frame_end, evaluate=False,
+                                                    times=timeline.times)
         not_exact = None
     except fastsample.NotExact as error:
         model, modelled, not_exact = None, None, error.reason
     keys = [channel_key(fc) for fc in fcurves]
     if model is not None:
         keys = [k if k in modelled else None for k in keys]
-    values = sampling.continuous_samples(fcurves, np.arange(frame_start, frame_end + 1, dtype=np.float64),
-                                         dtype=np.float32)  # as Blender keeps them
+    values = sampling.continuous_samples(fcurves, timeline.times, dtype=np.float32)  # as Blender keeps them
     scale = unit_scale()
     sensitivity, influence = _reach(obj, keys)
     positions = None if model is None else _poser(model, keys, scale)

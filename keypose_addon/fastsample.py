@@ -18,7 +18,15 @@ from ..core.errors import MotionError
 from ..core.fcurves import TimeMaps, on_every_key
 from ..core.posefk import BONE_PROPS, OBJECT_PROPS, PROP_SIZES, ArmatureModel
 from .actions import SLOTTED, action_fcurves, object_action
-from .sampling import bone_hierarchy, motion_of, read_co, read_keys, require_armature, require_frame_range
+from .sampling import (
+    bone_hierarchy,
+    motion_of,
+    read_co,
+    read_keys,
+    require_armature,
+    require_frame_range,
+    time_step,
+)
 
 BONE_PATH = re.compile(r'^pose\.bones\["((?:[^"\\]|\\.)*)"\](.*)$')
 
@@ -40,16 +48,18 @@ def exact_reason(obj, frame_start, frame_end):
     return None
 
 
-def sample_fast(obj, frame_start, frame_end):
+def sample_fast(obj, frame_start, frame_end, times=None):
     """The Motion `sampling.sample_exact` gives, computed from the action; raises NotExact."""
-    model, channels = armature_model(obj, frame_start, frame_end)
-    return motion_of(obj, model.positions(channels, n_frames=frame_end - frame_start + 1))
+    model, channels = armature_model(obj, frame_start, frame_end, times=times)
+    frames = np.arange(frame_start, frame_end + 1) if times is None else times
+    return motion_of(obj, model.positions(channels, n_frames=len(frames)), time_step(frames))
 
 
-def armature_model(obj, frame_start, frame_end, evaluate=True):
-    """(ArmatureModel, channels) of `obj` on frames frame_start..frame_end: the channels are the
-    animated F-curves' values there, {(bone name or None, prop, index): (T,) array} (None
-    without `evaluate`, for a caller that only needs the model and which channels it poses).
+def armature_model(obj, frame_start, frame_end, evaluate=True, times=None):
+    """(ArmatureModel, channels) of `obj` on frames frame_start..frame_end (or at the scene
+    `times` in that range, between frames too): the channels are the animated F-curves' values
+    there, {(bone name or None, prop, index): (T,) array} (None without `evaluate`, for a caller
+    that only needs the model and which channels it poses).
 
     Raises NotExact when Blender's result would depend on more than the action.
     """
@@ -57,7 +67,7 @@ def armature_model(obj, frame_start, frame_end, evaluate=True):
     require_frame_range(obj, frame_start, frame_end)
     _check_scene(obj)
     _check_armature(obj)
-    frames = np.arange(frame_start, frame_end + 1, dtype=np.float64)
+    frames = np.arange(frame_start, frame_end + 1, dtype=np.float64) if times is None else np.asarray(times)
     channels = object_channels(obj, frames, bone_names={b.name for b in obj.data.bones}, evaluate=evaluate)
     names, parents = bone_hierarchy(obj)
     bones = [obj.data.bones[n] for n in names]

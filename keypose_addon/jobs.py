@@ -4,7 +4,9 @@ Per armature it calls the same API as the operators. The JSON report is a list w
 per armature: file (the input it came from, null without --input), object, action, method,
 params, frames (scene frames of the key poses), n_frames (frames searched), fps, keys_before,
 keys_after, mean_error_cm, max_error_cm, frames_kept (the scene frames that carry a key; these
-four null without --reduce), reduced_action, warnings and seconds.
+four null without --reduce), reduced_action, reference_action (what the error is measured
+against: the original mocap, also when the action was reduced before) and reference_is_reduced
+(true where that is itself a reduction whose original is lost), warnings and seconds.
 
 Many inputs (--input repeated, or a folder: its .bvh and .amc files): each is imported into
 its own fresh file, the file the job started from (--blend, else the .blend Blender opened,
@@ -192,14 +194,14 @@ def process(obj, args, progress, sections):
         "frames": api.scene_frames(keyposes), "n_frames": keyposes.n_frames, "fps": keyposes.fps,
         "keys_before": writing.key_count(action_fcurves(*object_action(obj))), "keys_after": None,
         "mean_error_cm": None, "max_error_cm": None, "frames_kept": None, "reduced_action": None,
-        "warnings": list(keyposes.warnings),
+        "reference_action": None, "reference_is_reduced": None, "warnings": list(keyposes.warnings),
     }
     if args.reduce or args.demo:
         reduced = api.reduce(obj, keyposes, in_place=args.in_place, max_error_cm=args.max_error_cm,
                              n_frames=args.reduce_frames, ratio=args.reduce_ratio,
                              keep_contacts=args.keep_contacts, progress=progress)
         entry.update({k: reduced[k] for k in ("keys_before", "keys_after", "mean_error_cm", "max_error_cm",
-                                              "frames_kept")})
+                                              "frames_kept", "reference_action", "reference_is_reduced")})
         entry["reduced_action"] = reduced["action"]
         entry["warnings"] += reduced["warnings"]
     entry["seconds"] = round(time.perf_counter() - start, 3)

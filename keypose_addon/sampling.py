@@ -35,14 +35,20 @@ def require_frame_range(obj, frame_start, frame_end):
                           "frames; give a shorter frame range")
 
 
-def motion_of(obj, positions):
+def motion_of(obj, positions, step=1.0):
     """A Motion of `obj`'s bones (bone_hierarchy order) at `positions` (T, J, 3), at the scene's
-    frame rate, named after the object and its action."""
+    frame rate (over `step`, the frames between two rows: 0.5 on half frames), named after the
+    object and its action."""
     names, parents = bone_hierarchy(obj)
     action, _ = object_action(obj)
     source = f"{obj.name}/{action.name}" if action else obj.name
     render = bpy.context.scene.render
-    return Motion(positions, names, parents, render.fps / render.fps_base, source)
+    return Motion(positions, names, parents, render.fps / render.fps_base / step, source)
+
+
+def time_step(times):
+    """Frames between two samples at `times` (1 on whole frames, 0.5 on half frames)."""
+    return float(times[1] - times[0]) if len(times) > 1 else 1.0
 
 
 def bone_hierarchy(obj):
@@ -68,8 +74,9 @@ def action_frame_range(obj):
     return int(round(start)), int(round(end))
 
 
-def sample_exact(obj, frame_start, frame_end, progress=None):
-    """Motion of `obj`'s bone heads on the frames frame_start..frame_end (both included).
+def sample_exact(obj, frame_start, frame_end, progress=None, times=None):
+    """Motion of `obj`'s bone heads on the frames frame_start..frame_end (both included), or at
+    the scene `times` (sorted, in that range, between frames too: a sub-frame action's keys).
 
     The scene's current frame is restored afterwards. `progress` is an optional
     bpy_extras ProgressReport, stepped as the frames are played.
@@ -86,15 +93,16 @@ def sample_exact(obj, frame_start, frame_end, progress=None):
     pose_index = {pb.name: i for i, pb in enumerate(pose_bones)}
     order = np.array([pose_index[name] for name in names])
     heads = np.empty(len(pose_bones) * 3, dtype=np.float32)
-    frames = range(frame_start, frame_end + 1)
+    frames = np.arange(frame_start, frame_end + 1, dtype=np.float64) if times is None else np.asarray(times)
     positions = np.empty((len(frames), len(names), 3))
     restore = scene.frame_current, scene.frame_subframe
     chunk = max(1, len(frames) // 10)  # progress in tenths: a line per frame would flood a batch log
     if progress:
         progress.enter_substeps(len(frames), f"sampling {obj.name}, frames {frame_start}..{frame_end}")
     try:
-        for i, frame in enumerate(frames):
-            scene.frame_set(frame)
+        for i, time in enumerate(frames):
+            frame = int(np.floor(time))
+            scene.frame_set(frame, subframe=float(time - frame))
             pose_bones.foreach_get("head", heads)
             world = np.array(obj.matrix_world)
             positions[i] = heads.reshape(-1, 3)[order] @ world[:3, :3].T + world[:3, 3]
@@ -104,7 +112,7 @@ def sample_exact(obj, frame_start, frame_end, progress=None):
         scene.frame_set(restore[0], subframe=restore[1])
         if progress:
             progress.leave_substeps()
-    return motion_of(obj, positions)
+    return motion_of(obj, positions, time_step(frames))
 
 
 def read_keys(fc, frames=None, co=None):

@@ -11,7 +11,7 @@ import pytest
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 REPORT_KEYS = {"file", "object", "action", "method", "params", "frames", "n_frames", "fps", "keys_before",
                "keys_after", "mean_error_cm", "max_error_cm", "frames_kept", "reduced_action", "warnings",
-               "seconds"}
+               "seconds", "reference_action", "reference_is_reduced"}
 
 
 def run_batch(*args):

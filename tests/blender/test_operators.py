@@ -129,7 +129,8 @@ def test_reduce_in_place(bpy, kp, synthetic):
     action = obj.animation_data.action
     assert bpy.ops.keypose.detect(method="energy") == {'FINISHED'}
     assert bpy.ops.keypose.reduce(in_place=True) == {'FINISHED'}
-    assert obj.animation_data.action == action and len(bpy.data.actions) == 1
+    assert obj.animation_data.action == action and len(bpy.data.actions) == 2
+    assert bpy.data.actions[action.name + ".original"].use_fake_user  # the way back
     assert 0 < obj.keypose.keys_after < obj.keypose.keys_before
 
 

@@ -122,10 +122,11 @@ def test_key_poses_only_and_a_number_of_frames(bpy, kp, bvh_armature):
 
 
 def action_settings(kp, obj, action):
-    """What a copy of an action must carry besides its keys."""
+    """What a copy of an action must carry besides its keys (and the original it records)."""
     curves = [(fc.data_path, fc.array_index, fc.group.name if fc.group else "", fc.extrapolation, fc.mute,
                fc.hide, fc.lock) for fc in kp.actions.action_fcurves(action, kp.actions.object_action(obj)[1])]
-    return (curves, [(m.name, m.frame) for m in action.pose_markers], dict(action.items()),
+    properties = {k: v for k, v in action.items() if k != "keypose_original"}
+    return (curves, [(m.name, m.frame) for m in action.pose_markers], properties,
             action.use_frame_range, tuple(action.frame_range))
 
 

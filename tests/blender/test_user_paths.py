@@ -209,7 +209,9 @@ def test_batch_in_place_reduces_the_action_itself(bpy, kp, scene, hop, tmp_path)
     assert entry["reduced_action"] == entry["action"]
     bpy.ops.wm.open_mainfile(filepath=str(out))
     obj = bpy.data.objects[entry["object"]]
-    assert [a.name for a in bpy.data.actions] == [entry["action"]] == [obj.animation_data.action.name]
+    assert obj.animation_data.action.name == entry["action"]
+    assert sorted(a.name for a in bpy.data.actions) == [entry["action"], entry["action"] + ".original"]
+    assert entry["reference_action"] == entry["action"] + ".original"  # the way back, measured against
     keys = sum(len(fc.keyframe_points) for fc in kp.actions.action_fcurves(*kp.actions.object_action(obj)))
     assert keys == entry["keys_after"] < entry["keys_before"]
 
