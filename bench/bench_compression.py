@@ -219,7 +219,8 @@ class Bench:
 
     def optimal(self, obj, first, last, ours, keyposes):
         """The optimal reference: any frames, and frames that keep the key poses (as ours must)."""
-        _, channels = self.compression.read_channels(obj, first, last)
+        whole_frames = self.compression.subframes.Timeline(first, 1, last - first + 1)
+        _, channels = self.compression.read_channels(obj, whole_frames)
         start = time.perf_counter()
         reference = OptimalReference(channels.values, channels.positions)
         rows = {"seconds": time.perf_counter() - start}
