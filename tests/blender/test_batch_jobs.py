@@ -18,11 +18,11 @@ BATCH = os.path.join(ROOT, "keypose_addon", "batch.py")
 
 @pytest.fixture(scope="module")
 def takes(mocap, tmp_path_factory):
-    """A folder of four real HDM05 takes (and their skeleton), and a broken BVH among them."""
+    """A folder of four real HDM05 takes by two actors (and their skeletons), and a broken BVH."""
     folder = tmp_path_factory.mktemp("takes")
     hdm05 = os.path.join(mocap, "hdm05")
-    for name in ["HDM_bd.asf"] + [f"HDM_bd_squat1Reps_00{k}_120.amc" for k in (1, 2)] + \
-            [f"HDM_bd_kickLFront1Reps_00{k}_120.amc" for k in (1, 2)]:
+    for name in ["HDM_bd.asf", "HDM_bk.asf", "HDM_bd_squat1Reps_001_120.amc", "HDM_bk_squat1Reps_013_120.amc",
+                 "HDM_bd_kickLFront1Reps_001_120.amc", "HDM_bk_kickLFront1Reps_007_120.amc"]:
         shutil.copy(os.path.join(hdm05, name), folder / name)
     (folder / "HDM_bd_broken.bvh").write_text("HIERARCHY\nROOT hips\n{\n")
     return folder

@@ -21,8 +21,8 @@ BAD = "HIERARCH\nROOT x\n"
 @pytest.fixture
 def clips(mocap, tmp_path):
     """Four real HDM05 clips of two classes and, third, a file that is not a BVH."""
-    hdm05 = sorted((mocap / "hdm05").glob("HDM_bd_squat1Reps_00*_120.amc"))[:2] + \
-        sorted((mocap / "hdm05").glob("HDM_bd_kickLFront1Reps_00*_120.amc"))[:2]
+    hdm05 = sorted((mocap / "hdm05").glob("HDM_b?_squat1Reps_*_120.amc"))[:2] + \
+        sorted((mocap / "hdm05").glob("HDM_b?_kickLFront1Reps_*_120.amc"))[:2]
     (tmp_path / "bad.bvh").write_text(BAD)
     return [str(p) for p in hdm05[:2]] + [str(tmp_path / "bad.bvh")] + [str(p) for p in hdm05[2:]]
 
