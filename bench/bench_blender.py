@@ -32,7 +32,11 @@ import sys
 import tempfile
 import time
 
-import numpy as np
+# numpy's documented switch: no transparent huge pages for its big buffers, whose first touch
+# can wait on the kernel's memory compaction (numpy issue 31590); it must be set before numpy loads
+os.environ.setdefault("NUMPY_MADVISE_HUGEPAGE", "0")
+
+import numpy as np  # noqa: E402
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 PACKAGE = "bl_ext.user_default.keypose"
