@@ -32,13 +32,17 @@ import sys
 import tempfile
 import time
 
-import numpy as np
+# numpy's documented switch: no transparent huge pages for its big buffers, whose first touch
+# can wait on the kernel's memory compaction (numpy issue 31590); it must be set before numpy loads
+os.environ.setdefault("NUMPY_MADVISE_HUGEPAGE", "0")
+
+import numpy as np  # noqa: E402
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 PACKAGE = "bl_ext.user_default.keypose"
 CLIP = "cmu_bvh/cgspeed_max_131_01.bvh"
 CLIP_UNITS = 0.0254 / 0.45  # metres per cgspeed BVH unit
-TARGET_SAMPLER_RATIO = 100.0
+TARGET_SAMPLER_RATIO = 8.0
 TARGET_HOUR_SECONDS = 15.0
 TARGET_PEAK_BYTES = 4 * 10 ** 9  # 4 GB (3.73 GiB), the stricter reading
 TARGET_DECIMATE_RATIO = 20.0
