@@ -28,18 +28,20 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 OUT = REPO / "out" / "mutate"
 EQUIVALENT = REPO / "bench" / "mutants_equivalent.txt"
 
+# test_boundaries.py is never listed: it forbids core/ any import but numpy, and a mutated file
+# imports mutmut's trampoline.
 # The one place to change what is mutated: module -> the tests/core files (globs) that check it.
 # A module that does not exist (yet, or any more) is skipped; new test files matching a glob join.
 MODULES = {
     "core/metrics.py": ["test_metrics_*.py", "test_foundation.py"],
     "core/peaks.py": ["test_peaks*.py", "test_semantic.py"],
-    "core/detectors/base.py": ["test_detector_base*.py", "test_foundation.py", "test_boundaries.py"],
-    "core/detectors/energy.py": ["test_energy*.py", "test_foundation.py", "test_boundaries.py"],
-    "core/detectors/semantic.py": ["test_semantic*.py", "test_foundation.py", "test_boundaries.py"],
-    "core/detectors/uniform.py": ["test_uniform*.py", "test_foundation.py", "test_boundaries.py"],
-    "core/detectors/gong.py": ["test_gong*.py", "test_baselines.py", "test_boundaries.py"],
-    "core/detectors/xiao.py": ["test_xiao*.py", "test_baselines.py", "test_boundaries.py"],
-    "core/detectors/assa.py": ["test_assa*.py", "test_baselines.py", "test_boundaries.py"],
+    "core/detectors/base.py": ["test_detector_base*.py", "test_foundation.py"],
+    "core/detectors/energy.py": ["test_energy*.py", "test_foundation.py"],
+    "core/detectors/semantic.py": ["test_semantic*.py", "test_foundation.py"],
+    "core/detectors/uniform.py": ["test_uniform*.py", "test_foundation.py"],
+    "core/detectors/gong.py": ["test_gong*.py", "test_baselines.py"],
+    "core/detectors/xiao.py": ["test_xiao*.py", "test_baselines.py"],
+    "core/detectors/assa.py": ["test_assa*.py", "test_baselines.py"],
     "core/skeleton.py": ["test_skeleton*.py", "test_foundation.py", "test_baselines.py"],
     "core/rotations.py": ["test_rotations*.py", "test_posefk.py"],
     "core/posefk.py": ["test_posefk*.py"],
@@ -89,7 +91,10 @@ def run_module(module, workers, python):
     meta = work / "mutants" / (module + ".meta")
     if not meta.exists():
         sys.exit(f"mutate: mutmut did not run {module}; see {work / 'mutmut.log'}")
-    return json.loads(meta.read_text())["exit_code_by_key"], work
+    codes = json.loads(meta.read_text())["exit_code_by_key"]
+    if all(code is None for code in codes.values()):
+        sys.exit(f"mutate: the clean tests of {module} did not pass under mutmut; see {work / 'mutmut.log'}")
+    return codes, work
 
 
 def functions(path):
@@ -107,7 +112,8 @@ def describe(name, defs):
     """(function, removed lines, added lines) of one mutant, from its copy beside the original's."""
     local = name.rpartition(".")[2]
     base = local.rpartition("__mutmut_")[0]
-    before, after = defs[base + "__mutmut_orig"][1:], defs[local][1:]
+    orig = base + "__mutmut_orig"
+    before, after = defs[orig], [text.replace(local, orig) for text in defs[local]]
     diff = list(difflib.unified_diff(before, after, lineterm="", n=0))
     removed = " / ".join(d[1:].strip() for d in diff if d.startswith("-") and not d.startswith("---"))
     added = " / ".join(d[1:].strip() for d in diff if d.startswith("+") and not d.startswith("+++"))
@@ -145,6 +151,7 @@ def main():
         codes, work = run_module(module, args.workers, sys.executable)
         defs = functions(work / "mutants" / module)
         killed = total = excluded = timeouts = 0
+        mine = []
         for name, code in sorted(codes.items()):
             function, removed, added = describe(name, defs)
             key = (module, function, removed, added)
@@ -156,17 +163,19 @@ def main():
             killed += code in KILLED
             timeouts += code in TIMEOUT
             if code not in KILLED:
-                survivors.append(f"{module}\t{function}\t{removed}\t{added}\t(exit {code}, {name})")
+                mine.append(f"{module}\t{function}\t{removed}\t{added}\t(exit {code}, {name})\n")
+        (work / "survivors.txt").write_text("".join(mine))
+        survivors += mine
         print(line(module, killed, total), flush=True)
         summary[module] = dict(killed=killed, total=total, equivalent=excluded, timeouts=timeouts)
         totals = [totals[0] + killed, totals[1] + total, totals[2] + excluded]
     print(line("total", totals[0], totals[1]))
     print(f"left out as equivalent: {totals[2]} (bench/mutants_equivalent.txt); "
-          f"survivors: out/mutate/survivors.txt; {time.monotonic() - start:.0f} s")
+          f"survivors: out/mutate/survivors.txt (and per module beside its log); {time.monotonic() - start:.0f} s")
     for key in sorted(set(equivalent) - used):
         if key[0] in modules:
             print(f"mutate: equivalent entry matches no surviving mutant (stale?): {' | '.join(key)}")
-    (OUT / "survivors.txt").write_text("".join(s + "\n" for s in survivors))
+    (OUT / "survivors.txt").write_text("".join(survivors))
     (OUT / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
 
 
