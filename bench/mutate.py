@@ -10,7 +10,7 @@ entry that no longer matches any mutant is reported, not silently applied. Print
 module, `MODULE: K of N mutants killed (P %)`, then the total in the same form, and writes every
 survivor's diff to out/mutate/survivors.txt.
 
-    python bench/mutate.py [MODULE-SUBSTRING ...]   (run by ./keypose mutate, in its own venv)
+    python bench/mutate.py [--mocap] [--workers 2] [MODULE-SUBSTRING ...]   (run by ./keypose mutate)
 """
 
 import argparse
@@ -53,9 +53,12 @@ KILLED = {1, 3, 36, -24, 24, 152, 255}  # a test failed, or the mutant ran past 
 TIMEOUT = {36, -24, 24, 152, 255}
 
 
-def mocap_root():
-    """Where tests/core/conftest.py finds the real mocap, resolved here: the scratch copies move."""
-    return os.environ.get("KEYPOSE_DATA") or str(REPO.parent / "shared" / "mocap")
+def mocap_root(work, real):
+    """The mocap the tests read: the real clips only with --mocap (tests that score whole clips take
+    seconds per mutant); otherwise a folder that does not exist, so those tests skip."""
+    if real:
+        return os.environ.get("KEYPOSE_DATA") or str(REPO.parent / "shared" / "mocap")
+    return str(work / "no-mocap")
 
 
 def test_files(patterns):
@@ -75,7 +78,7 @@ def config(module, tests):
     ]) + "\n"
 
 
-def run_module(module, workers, python):
+def run_module(module, workers, python, real_mocap):
     """Mutate one module in a fresh scratch copy; returns {mutant name: exit code}, the workdir."""
     work = OUT / module.replace("/", "_").removesuffix(".py")
     shutil.rmtree(work, ignore_errors=True)
@@ -84,7 +87,8 @@ def run_module(module, workers, python):
     shutil.copytree(REPO / "tests" / "core", work / "tests" / "core", ignore=shutil.ignore_patterns("__pycache__"))
     tests = test_files(MODULES[module])
     (work / "pyproject.toml").write_text(config(module, tests))
-    env = dict(os.environ, KEYPOSE_DATA=mocap_root(), KEYPOSE_THREADS="1")
+    env = dict(os.environ, KEYPOSE_DATA=mocap_root(work, real_mocap), KEYPOSE_THREADS="1")
+    env.pop("CI", None)  # in CI a missing mocap fails the tests that need it; here it is chosen
     with open(work / "mutmut.log", "w") as log:
         subprocess.run([python, "-m", "mutmut", "run", "--max-children", str(workers)],
                        cwd=work, env=env, stdout=log, stderr=subprocess.STDOUT, check=False)
@@ -140,6 +144,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("only", nargs="*", help="run only the modules whose path contains one of these")
     parser.add_argument("--workers", type=int, default=int(os.environ.get("KEYPOSE_MUTATE_WORKERS", "2")))
+    parser.add_argument("--mocap", action="store_true", help="also run the tests on the real mocap (slow)")
     args = parser.parse_args()
     modules = [m for m in MODULES if (REPO / m).exists() and (not args.only or any(s in m for s in args.only))]
     if not modules:
@@ -148,7 +153,7 @@ def main():
     OUT.mkdir(parents=True, exist_ok=True)
     start, totals, survivors, summary = time.monotonic(), [0, 0, 0], [], {}
     for module in modules:
-        codes, work = run_module(module, args.workers, sys.executable)
+        codes, work = run_module(module, args.workers, sys.executable, args.mocap)
         defs = functions(work / "mutants" / module)
         killed = total = excluded = timeouts = 0
         mine = []
