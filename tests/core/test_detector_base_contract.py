@@ -6,7 +6,7 @@ import pytest
 
 from core import synth
 from core.detectors import DETECTORS, detect, get_detector
-from core.detectors.base import Detector, KeyPoses, Param, local_maxima
+from core.detectors.base import Detector, KeyPoses, Param, local_maxima, register
 from core.errors import MotionError, ParameterError
 from core.motion import Motion
 
@@ -134,3 +134,9 @@ def test_local_maxima_at_the_edges_of_size_and_shape():
 def test_local_maxima_of_an_unsigned_curve_are_its_values_maxima():
     counts = np.array([0, 5, 3, 0, 4, 0], dtype=np.uint8)
     assert list(local_maxima(counts)) == [1, 4]
+
+
+def test_a_registered_method_is_found_by_name(monkeypatch):
+    monkeypatch.setattr("core.detectors.base.DETECTORS", dict(DETECTORS))
+    assert register(Probe) is Probe
+    assert isinstance(get_detector("probe", level=2), Probe)
