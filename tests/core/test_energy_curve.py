@@ -49,3 +49,11 @@ def test_only_maxima_strictly_above_tau_are_key_poses_scored_by_the_curve():
     assert kp.frames.size == len(heights) - len(heights) // 2 - 1
     np.testing.assert_array_equal(kp.scores, kp.curve[kp.frames])
     assert kp.threshold == tau
+
+
+def test_a_float32_signal_is_summed_in_float64():
+    # Blender hands out float32 positions: cumulative sums in float32 lose the small differences
+    x = (1000.0 + np.random.default_rng(0).normal(scale=1e-3, size=5000)).astype(np.float32)
+    got = window_deviation(x, 3)
+    assert got.dtype == np.float64
+    np.testing.assert_allclose(got, slow_deviation(x.astype(np.float64), 3), atol=1e-9)
