@@ -81,3 +81,32 @@ def test_a_still_motion_has_no_key_pose_and_says_so():
     still = Motion(np.repeat(motion.positions[:1], 60, axis=0), motion.names, motion.parents, 30.0, "still.bvh")
     kp = detect(still, "semantic")
     assert kp.frames.size == 0 and kp.warnings == ["still.bvh: no pose stands out; the motion may be still"]
+
+
+def test_the_features_do_not_change_where_the_performer_stands():
+    motion, _ = synth.keypose_motion(n_keyposes=2, seed=8, fps=30)
+    moved = Motion(motion.positions + [3.0, 5.0, 0.0], motion.names, motion.parents, motion.fps)
+    mapping = map_body_points(motion.names, motion.parents)
+    np.testing.assert_allclose(semantic.whole_body_features(moved, mapping),
+                               semantic.whole_body_features(motion, mapping), atol=1e-9)
+
+
+def test_a_rig_without_toes_stands_on_its_feet():
+    motion, _ = synth.keypose_motion(n_keyposes=3, seed=12, fps=30)
+    keep = [j for j, name in enumerate(motion.names) if not name.endswith("Toe")]
+    parents = tuple(keep.index(motion.parents[j]) if motion.parents[j] >= 0 else -1 for j in keep)
+    toeless = Motion(motion.positions[:, keep], [motion.names[j] for j in keep], parents, motion.fps)
+    mapping = map_body_points(toeless.names, toeless.parents, required=semantic.SemanticDetector.body_points)
+    feet = np.min([toeless.joint(mapping[p])[:, 2] for p in ("foot_l", "foot_r")], axis=0)
+    pelvis_height = semantic.whole_body_features(toeless, mapping)[:, 5] * body_size(toeless, mapping)
+    np.testing.assert_allclose(pelvis_height, toeless.joint(mapping["pelvis"])[:, 2] - np.percentile(feet, 2.0))
+    assert detect(toeless, "semantic").frames.size >= 3
+
+
+def test_a_peak_whose_relative_prominence_equals_the_threshold_is_kept():
+    motion, _ = synth.keypose_motion(n_keyposes=4, seed=10, fps=30)
+    every = detect(motion, "semantic", prominence=0.0, separation=0.0)
+    k = int(np.argsort(every.scores)[len(every.scores) // 2])
+    at = detect(motion, "semantic", prominence=float(every.scores[k]), separation=0.0)
+    assert every.frames[k] in set(at.frames)
+    assert list(at.frames) == [f for f, s in zip(every.frames, every.scores) if s >= every.scores[k]]
