@@ -59,3 +59,14 @@ def test_a_still_motion_has_no_key_pose_and_no_nan():
     still = type(motion)(np.repeat(motion.positions[:1], 40, axis=0), motion.names, motion.parents, 30)
     kp = detect(still, "gong")
     assert kp.frames.size == 0 and np.all(kp.curve == 0)
+
+
+def test_a_slow_motion_is_scored_like_a_fast_one():
+    # at 1 fps the curve's level falls under 1 (cosine change per second²); scores are still relative
+    motion, _ = synth.keypose_motion(n_keyposes=2, seed=3, fps=30)
+    slow = type(motion)(motion.positions, motion.names, motion.parents, 1.0)
+    kp = detect(slow, "gong")
+    level = kp.curve.mean()
+    assert 0 < level < 1 and kp.frames.size > 4
+    np.testing.assert_allclose(kp.scores, np.abs(kp.curve[kp.frames] - level) / level)
+    np.testing.assert_allclose(kp.scores, detect(motion, "gong").scores, rtol=1e-6)
