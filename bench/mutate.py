@@ -153,6 +153,7 @@ def main():
     OUT.mkdir(parents=True, exist_ok=True)
     start, totals, survivors, summary = time.monotonic(), [0, 0, 0], [], {}
     for module in modules:
+        began = time.monotonic()
         codes, work = run_module(module, args.workers, sys.executable, args.mocap)
         defs = functions(work / "mutants" / module)
         killed = total = excluded = timeouts = 0
@@ -172,8 +173,10 @@ def main():
         (work / "survivors.txt").write_text("".join(mine))
         survivors += mine
         print(line(module, killed, total), flush=True)
-        summary[module] = dict(killed=killed, total=total, equivalent=excluded, timeouts=timeouts)
+        summary[module] = dict(killed=killed, total=total, equivalent=excluded, timeouts=timeouts,
+                              seconds=round(time.monotonic() - began))
         totals = [totals[0] + killed, totals[1] + total, totals[2] + excluded]
+        (OUT / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")  # after each module
     print(line("total", totals[0], totals[1]))
     print(f"left out as equivalent: {totals[2]} (bench/mutants_equivalent.txt); "
           f"survivors: out/mutate/survivors.txt (and per module beside its log); {time.monotonic() - start:.0f} s")
@@ -181,7 +184,6 @@ def main():
         if key[0] in modules:
             print(f"mutate: equivalent entry matches no surviving mutant (stale?): {' | '.join(key)}")
     (OUT / "survivors.txt").write_text("".join(survivors))
-    (OUT / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
 
 
 if __name__ == "__main__":
