@@ -98,8 +98,11 @@ def test_limb_angles_are_the_degrees_between_each_limb_and_the_trunk(monkeypatch
     assert np.all(theta == np.round(theta, 6))
 
 
-def test_key_poses_split_the_angle_path_from_first_to_last_frame():
-    motion, _ = synth.keypose_motion(n_keyposes=3, seed=6, fps=30)
+@pytest.mark.parametrize("cut", [False, True])
+def test_key_poses_split_the_angle_path_from_first_to_last_frame(cut):
+    motion, truth = synth.keypose_motion(n_keyposes=3, seed=6, fps=30)
+    if cut:  # a take that starts and ends mid-swing: its first and last frames are no rest poses
+        motion = motion.frames(truth[0] - 7, truth[-1] + 8)
     mapping = map_body_points(motion.names, motion.parents)
     theta = xiao.limb_angles(motion, mapping)
     last = motion.n_frames - 1
