@@ -47,3 +47,16 @@ def test_fewer_channels_and_no_channels():
     assert none.shape == (4, 3, 3) and none.flags.writeable
     none[0, 0, 0] = 5.0  # a copy per frame, not a view of one identity
     np.testing.assert_array_equal(none[1], np.eye(3))
+
+
+def test_float32_angles_give_float64_matrices():
+    # Blender hands out float32: the matrices are built in float64 all the same
+    angle = np.float32(0.3)
+    r = axis_rotation("Z", angle)
+    assert r.dtype == np.float64
+    np.testing.assert_array_equal(r, axis_rotation("Z", float(angle)))
+
+
+def test_no_channels_over_frames_and_joints_is_one_identity_each():
+    none = euler_matrix(np.zeros((2, 5, 0)), "")
+    np.testing.assert_array_equal(none, np.broadcast_to(np.eye(3), (2, 5, 3, 3)))
