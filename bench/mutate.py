@@ -10,7 +10,7 @@ entry that no longer matches any mutant is reported, not silently applied. Print
 module, `MODULE: K of N mutants killed (P %)`, then the total in the same form, and writes every
 survivor's diff to out/mutate/survivors.txt.
 
-    python bench/mutate.py [--mocap] [--workers 2] [MODULE-SUBSTRING ...]   (run by ./keypose mutate)
+    python bench/mutate.py [--workers 2] [MODULE-SUBSTRING ...]   (run by ./keypose mutate)
 """
 
 import argparse
@@ -43,22 +43,16 @@ MODULES = {
     "core/detectors/xiao.py": ["test_xiao*.py", "test_baselines.py"],
     "core/rotations.py": ["test_rotations*.py", "test_posefk.py"],
     "core/detectors/assa.py": ["test_assa*.py", "test_baselines.py"],
-    "core/skeleton.py": ["test_skeleton*.py", "test_foundation.py"],
+    "core/skeleton.py": ["test_skeleton*.py", "test_rigs*.py", "test_foundation.py"],
+    "core/structure.py": ["test_rigs*.py"],
     "core/posefk.py": ["test_posefk*.py"],
     "core/io/bvh.py": ["test_io_bvh*.py"],
     "core/io/asfamc.py": ["test_io_asfamc*.py"],
     "core/reduce.py": ["test_reduce*.py"],
+    "core/compress.py": ["test_compress*.py"],
 }
 KILLED = {1, 3, 36, -24, 24, 152, 255}  # a test failed, or the mutant ran past mutmut's time limit
 TIMEOUT = {36, -24, 24, 152, 255}
-
-
-def mocap_root(work, real):
-    """The mocap the tests read: the real clips only with --mocap (tests that score whole clips take
-    seconds per mutant); otherwise a folder that does not exist, so those tests skip."""
-    if real:
-        return os.environ.get("KEYPOSE_DATA") or str(REPO.parent / "shared" / "mocap")
-    return str(work / "no-mocap")
 
 
 def test_files(patterns):
@@ -78,7 +72,7 @@ def config(module, tests):
     ]) + "\n"
 
 
-def run_module(module, workers, python, real_mocap):
+def run_module(module, workers, python):
     """Mutate one module in a fresh scratch copy; returns {mutant name: exit code}, the workdir."""
     work = OUT / module.replace("/", "_").removesuffix(".py")
     shutil.rmtree(work, ignore_errors=True)
@@ -87,8 +81,7 @@ def run_module(module, workers, python, real_mocap):
     shutil.copytree(REPO / "tests" / "core", work / "tests" / "core", ignore=shutil.ignore_patterns("__pycache__"))
     tests = test_files(MODULES[module])
     (work / "pyproject.toml").write_text(config(module, tests))
-    env = dict(os.environ, KEYPOSE_DATA=mocap_root(work, real_mocap), KEYPOSE_THREADS="1")
-    env.pop("CI", None)  # in CI a missing mocap fails the tests that need it; here it is chosen
+    env = dict(os.environ, KEYPOSE_THREADS="1")  # the tests read the small clips of tests/data
     with open(work / "mutmut.log", "w") as log:
         subprocess.run([python, "-m", "mutmut", "run", "--max-children", str(workers)],
                        cwd=work, env=env, stdout=log, stderr=subprocess.STDOUT, check=False)
@@ -144,7 +137,6 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("only", nargs="*", help="run only the modules whose path contains one of these")
     parser.add_argument("--workers", type=int, default=int(os.environ.get("KEYPOSE_MUTATE_WORKERS", "2")))
-    parser.add_argument("--mocap", action="store_true", help="also run the tests on the real mocap (slow)")
     args = parser.parse_args()
     modules = [m for m in MODULES if (REPO / m).exists() and (not args.only or any(s in m for s in args.only))]
     if not modules:
@@ -154,7 +146,7 @@ def main():
     start, totals, survivors, summary = time.monotonic(), [0, 0, 0], [], {}
     for module in modules:
         began = time.monotonic()
-        codes, work = run_module(module, args.workers, sys.executable, args.mocap)
+        codes, work = run_module(module, args.workers, sys.executable)
         defs = functions(work / "mutants" / module)
         killed = total = excluded = timeouts = 0
         mine = []
