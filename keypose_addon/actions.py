@@ -49,9 +49,27 @@ def new_fcurve(obj, data_path, index, group):
     action, slot = object_action(obj)
     if not SLOTTED:
         return action.fcurves.new(data_path, index=index, action_group=group)
+    return _channelbag(action, slot).fcurves.new(data_path, index=index, group_name=group)
+
+
+def new_pose_action(name, obj):
+    """A new action that animates nothing yet, made for `obj` (with a slot for it where Blender has
+    slots), as Blender's pose library makes a pose asset: (action, `fcurve(data_path, index,
+    group)` that makes an F-curve in it)."""
+    action = bpy.data.actions.new(name)
+    if not SLOTTED:
+        action.id_root = 'OBJECT'
+        return action, lambda path, index, group: action.fcurves.new(path, index=index, action_group=group)
+    slot = action.slots.new(obj.id_type, obj.name)
+    return action, lambda path, index, group: _channelbag(action, slot).fcurves.new(path, index=index,
+                                                                                    group_name=group)
+
+
+def _channelbag(action, slot):
+    """The channelbag of `slot` in the action's first keyframe strip, made where there is none."""
     layer = action.layers[0] if action.layers else action.layers.new("Layer")
     strip = layer.strips[0] if layer.strips else layer.strips.new(type='KEYFRAME')
-    return strip.channelbag(slot, ensure=True).fcurves.new(data_path, index=index, group_name=group)
+    return strip.channelbag(slot, ensure=True)
 
 
 def assign_action(obj, action, slot=None):

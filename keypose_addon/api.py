@@ -11,6 +11,7 @@ anything in the .blend has changed.
 """
 
 import json
+from numbers import Real
 
 import bpy
 import numpy as np
@@ -22,7 +23,7 @@ from ..core.memory import small_pages
 from ..core.propagate import propagate as core_propagate
 from ..core.reduce import find_contacts
 from ..core.skeleton import BODY_POINTS
-from . import compression, fastsample, guards, sampling, writing
+from . import blocking, compression, fastsample, guards, sampling, writing
 from .actions import action_fcurves, assign_action, copy_without_keys, object_action
 
 REDUCED_SUFFIX = ".keyposes"
@@ -158,7 +159,7 @@ def propagate(source, target, exact=None):
 
 @small_pages()
 def reduce(obj, keyposes=None, in_place=False, max_error_cm=None, n_frames=None, ratio=None,
-           keep_contacts=False, exact=None, progress=None):
+           keep_contacts=False, exact=None, progress=None, frames=None, stepped=False):
     """Reduce the action to keys on the key poses (and the range's first and last frame).
 
     Only key poses by default; with `max_error_cm`, more frames until the joint error (as
@@ -172,12 +173,14 @@ def reduce(obj, keyposes=None, in_place=False, max_error_cm=None, n_frames=None,
     the original keeps a fake user. `in_place` changes the action itself (keeping a copy until it
     is done: a failure half-way puts the action back as it was). The error is the
     joint-position error of the result against the original on the whole range.
-    `keyposes=None` takes those `detect` remembered; `exact` is `sample`'s.
-    Returns a dict for reports.
+    `keyposes=None` takes those `detect` remembered; `frames` (scene frames, e.g. the markers as
+    the user left them) are kept instead of the key poses (see `_frames_to_keep`); `exact` is
+    `sample`'s. `stepped` leaves the result in stepped interpolation, as blocking is reviewed
+    (`blocking.fit` brings the fitted curves back). Returns a dict for reports.
     """
     sampling.require_armature(obj)
     guards.require_local(obj)
-    keyposes = keyposes if keyposes is not None else stored_keyposes(obj)
+    keyposes = _frames_to_keep(obj, keyposes, frames)
     n_frames = _frame_target(max_error_cm, n_frames, ratio, keyposes)
     action, slot = object_action(obj)
     if action is None:
@@ -227,7 +230,35 @@ def reduce(obj, keyposes=None, in_place=False, max_error_cm=None, n_frames=None,
         "warnings": list(dict.fromkeys(warnings)),  # each measured window says the same
     }
     _remember_reduction(obj, report)
+    if stepped:
+        blocking.step(obj)
     return report
+
+
+def _frames_to_keep(obj, keyposes, frames):
+    """The KeyPoses a reduction keeps: `keyposes` (default: those `detect` remembered), or with
+    `frames` (scene frames) exactly those, on the range of `keyposes` (default: the detected range
+    when the key poses were found in the action it plays, else the action's whole range).
+    A frame that is not a whole number or lies outside the range is an error, raised here."""
+    if frames is None:
+        return keyposes if keyposes is not None else stored_keyposes(obj)
+    if keyposes is None and obj.keypose.method and obj.keypose.action == getattr(object_action(obj)[0], "name", None):
+        keyposes = stored_keyposes(obj)
+    if keyposes is None:
+        first, last = frame_range(obj)
+        n_frames, fps = last - first + 1, bpy.context.scene.render.fps / bpy.context.scene.render.fps_base
+    else:
+        first, n_frames, fps = first_frame(keyposes), keyposes.n_frames, keyposes.fps
+    for frame in frames:
+        if isinstance(frame, bool) or not isinstance(frame, Real) or not float(frame).is_integer():
+            raise KeyposeError(f"frame {frame!r} to keep is not a whole scene frame")
+        if not first <= frame <= first + n_frames - 1:
+            raise KeyposeError(f"frame {int(frame)} to keep is outside the range {first}..{first + n_frames - 1} "
+                               "that is reduced")
+    indices = sorted({int(frame) - first for frame in frames})
+    kept = KeyPoses(indices, np.zeros(len(indices)), None, None, "frames", {}, n_frames, fps)
+    kept.frame_start = first
+    return kept
 
 
 def _frame_target(max_error_cm, n_frames, ratio, keyposes):
@@ -299,3 +330,5 @@ def _remember_reduction(obj, report):
     found.keys_before, found.keys_after = report["keys_before"], report["keys_after"]
     found.mean_error_cm, found.max_error_cm = report["mean_error_cm"], report["max_error_cm"]
     found.frames_kept = len(report["frames_kept"])
+    found.reduced_first, found.reduced_last = report["frames_kept"][0], report["frames_kept"][-1]
+    found.stepped = False

@@ -28,6 +28,11 @@ TARGET_ITEMS = [
     ('SCENE', "Scene", "Timeline markers of the scene"),
     ('ACTION', "Action", "Pose markers of the armature's action"),
 ]
+SOURCE_ITEMS = [
+    ('MARKERS', "Markers", "Keypose's markers (KP …) of the chosen target as they are now: moved, deleted or "
+                           "added by you (the detected key poses where there are none)"),
+    ('DETECTED', "Detected", "The key poses detection found, whatever the markers say now"),
+]
 REDUCE_MODE_ITEMS = [
     ('KEY_POSES', "Key Poses", "Keys on the key poses only (and the first and last frame)"),
     ('ERROR', "Max Error", "Key poses, then more frames until no joint is off by more than Max Error"),
@@ -49,6 +54,8 @@ def target_property():
 def reduce_properties():
     """How keypose.reduce chooses its frames: the same properties on the operator and the panel."""
     return {
+        "source": EnumProperty(name="Key Poses", description="Which key poses the reduction keeps",
+                               items=SOURCE_ITEMS, default='MARKERS'),
         "reduce_mode": EnumProperty(name="Keep", description="Which frames the reduction keeps",
                                     items=REDUCE_MODE_ITEMS, default='KEY_POSES'),
         "max_error_cm": FloatProperty(name="Max Error (cm)", default=1.0, min=0.001, soft_max=10.0,
@@ -61,6 +68,9 @@ def reduce_properties():
         "keep_contacts": BoolProperty(name="Keep Foot Contacts", default=False,
                                       description="Keep the start and end of every foot contact, so reduced "
                                                   "walks do not slide"),
+        "stepped": BoolProperty(name="Stepped (Blocking)", default=False,
+                                description="Leave the result in stepped interpolation, to review the key poses "
+                                            "as pose-to-pose blocking (Back to Curves restores the fitted curves)"),
     }
 
 
@@ -115,6 +125,13 @@ KEYPOSE_PG_mapping.__annotations__.update(body_point_properties())
 class KEYPOSE_PG_keypose(PropertyGroup):
     frame: IntProperty(name="Frame", description="Scene frame of the key pose")
     score: FloatProperty(name="Score", description="How sure the method is (larger is surer)")
+    by_user: BoolProperty(name="Added", description="Added by hand, not found by the method")
+
+
+def _jump_to_keypose(found, context):
+    """Clicking a key pose in the list moves the scene to it."""
+    if 0 <= found.active_keypose < len(found.keyposes):
+        context.scene.frame_current = found.keyposes[found.active_keypose].frame
 
 
 class KEYPOSE_PG_object(PropertyGroup):
@@ -123,6 +140,8 @@ class KEYPOSE_PG_object(PropertyGroup):
     mapping: PointerProperty(type=KEYPOSE_PG_mapping)
     show_mapping: BoolProperty(name="Body Points", description="Show the body-point mapping")
     keyposes: CollectionProperty(type=KEYPOSE_PG_keypose)
+    active_keypose: IntProperty(name="Key Pose", description="The key pose selected in the list",
+                                default=-1, update=_jump_to_keypose)
     method: StringProperty(name="Method")
     params: StringProperty(name="Parameters", description="The detector's parameters, as JSON")
     body_points: StringProperty(name="Body Points", description="Body point to bone used, as JSON")
@@ -136,6 +155,9 @@ class KEYPOSE_PG_object(PropertyGroup):
     mean_error_cm: FloatProperty(name="Mean Error (cm)")
     max_error_cm: FloatProperty(name="Max Error (cm)")
     frames_kept: IntProperty(name="Frames Kept", description="Frames that carry a key after the reduction")
+    reduced_first: IntProperty(name="First Reduced Frame")
+    reduced_last: IntProperty(name="Last Reduced Frame")
+    stepped: BoolProperty(name="Stepped", description="The reduced keys are stepped (blocking preview)")
 
 
 class KEYPOSE_PG_scene(PropertyGroup):

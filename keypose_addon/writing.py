@@ -56,7 +56,7 @@ def key_count(fcurves):
     return sum(len(fc.keyframe_points) for fc in fcurves)
 
 
-def _enum_value(attribute, identifier):
+def enum_value(attribute, identifier):
     return bpy.types.Keyframe.bl_rna.properties[attribute].enum_items[identifier].value
 
 
@@ -92,9 +92,9 @@ def rekey(fcurve, frames, values, interpolation='BEZIER', handle_type='AUTO_CLAM
         keys[name][new] = co
     if handles is not None:
         keys["handle_left"][new], keys["handle_right"][new] = handles
-    keys["interpolation"][new] = _enum_value("interpolation", interpolation)
+    keys["interpolation"][new] = enum_value("interpolation", interpolation)
     for name in ("handle_left_type", "handle_right_type"):
-        keys[name][new] = _enum_value(name, handle_type)
+        keys[name][new] = enum_value(name, handle_type)
     for name, buf in keys.items():
         points.foreach_set(name, buf.ravel())
     fcurve.update()  # sorts the kept keys into place and computes the automatic handles

@@ -1,9 +1,9 @@
 """Thin operators, one job each: they read their own properties and call `keypose_addon.api`."""
 
 from ..keypose_addon.registration import register_classes, unregister_classes
-from . import import_amc, keyposes, propagate, report
+from . import import_amc, keyposes, loop, propagate, report
 
-classes = keyposes.classes + import_amc.classes + report.classes + propagate.classes
+classes = keyposes.classes + loop.classes + import_amc.classes + report.classes + propagate.classes
 
 
 def register():

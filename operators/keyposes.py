@@ -12,7 +12,7 @@ from bpy_extras.wm_utils.progress_report import ProgressReport
 
 from ..core.detectors import DETECTORS
 from ..core.skeleton import BODY_POINTS
-from ..keypose_addon import api, curves, guards
+from ..keypose_addon import api, curves, editing, guards
 from ..keypose_addon.prefs import exact_sampling
 from ..keypose_addon.props import (
     body_point_properties,
@@ -85,6 +85,7 @@ class KEYPOSE_OT_reduce(ReportingOperator, Operator):
 
     in_place: BoolProperty(name="In Place", description="Change the action itself instead of a copy "
                            "(the copy is named <action>.keyposes; the original keeps a fake user)")
+    target: target_property()  # whose markers source MARKERS reads
 
     @classmethod
     def poll(cls, context):
@@ -100,8 +101,9 @@ class KEYPOSE_OT_reduce(ReportingOperator, Operator):
 
     def reduce_armature(self, context, obj):
         mode = self.reduce_mode
+        frames, notes = self.marker_frames(obj)
         with ProgressReport(context.window_manager) as progress:
-            result = api.reduce(obj, None, in_place=self.in_place,
+            result = api.reduce(obj, None, frames=frames, stepped=self.stepped, in_place=self.in_place,
                                 max_error_cm=self.max_error_cm if mode == 'ERROR' else None,
                                 n_frames=self.reduce_frames if mode == 'FRAMES' else None,
                                 ratio=self.reduce_ratio if mode == 'RATIO' else None,
@@ -110,7 +112,17 @@ class KEYPOSE_OT_reduce(ReportingOperator, Operator):
         message = (f"{result['action']}: {len(result['frames_kept'])} frames kept, keys "
                    f"{result['keys_before']} → {result['keys_after']}, error mean "
                    f"{result['mean_error_cm']:.2f} cm, max {result['max_error_cm']:.2f} cm")
-        return message, result["warnings"]
+        return message, notes + result["warnings"]
+
+    def marker_frames(self, obj):
+        """(the frames of the markers to keep, None for the detected key poses; why not the markers)."""
+        if self.source == 'DETECTED':
+            return None, []
+        frames = editing.marker_frames(obj, self.target)
+        if frames:
+            return frames, []
+        where = "scene's timeline" if self.target == 'SCENE' else "action's pose markers"
+        return None, [f"no Keypose markers in the {where}: reduced to the detected key poses"]
 
 
 KEYPOSE_OT_reduce.__annotations__.update(reduce_properties())

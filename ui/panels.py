@@ -59,16 +59,19 @@ def draw_keypose(panel, context):
 
 
 REDUCE_FIELDS = {'ERROR': "max_error_cm", 'FRAMES': "reduce_frames", 'RATIO': "reduce_ratio"}
-REDUCE_SETTINGS = ("in_place", "reduce_mode", *REDUCE_FIELDS.values(), "keep_contacts")
+REDUCE_SETTINGS = ("in_place", "source", "reduce_mode", *REDUCE_FIELDS.values(), "keep_contacts", "stepped",
+                   "target")
 
 
 def _draw_reduce(layout, settings):
     """The reduction's settings and its button, which gets them all."""
     column = layout.column(align=True)
+    column.prop(settings, "source")
     column.prop(settings, "reduce_mode")
     if settings.reduce_mode in REDUCE_FIELDS:
         column.prop(settings, REDUCE_FIELDS[settings.reduce_mode])
     column.prop(settings, "keep_contacts")
+    column.prop(settings, "stepped")
     row = layout.row(align=True)
     row.prop(settings, "in_place")
     op = row.operator("keypose.reduce", icon='ACTION')
