@@ -68,8 +68,6 @@ class KEYPOSE_OT_remove_keypose(ReportingOperator, Operator):
 class BlockingOperator(ReportingOperator):
     """What the two blocking operators share: `change(obj)` on every reduced armature, said as `done`."""
 
-    bl_options = {'REGISTER', 'UNDO'}
-
     @classmethod
     def poll(cls, context):
         if not poll_armature(cls, context):
@@ -91,6 +89,7 @@ class KEYPOSE_OT_blocking(BlockingOperator, Operator):
 
     bl_idname = "keypose.blocking"
     bl_label = "Blocking Preview"
+    bl_options = {'REGISTER', 'UNDO'}
     change = staticmethod(blocking.step)
     done = "stepped keys"
 
@@ -100,6 +99,7 @@ class KEYPOSE_OT_fitted_curves(BlockingOperator, Operator):
 
     bl_idname = "keypose.fitted_curves"
     bl_label = "Back to Curves"
+    bl_options = {'REGISTER', 'UNDO'}
     change = staticmethod(blocking.fit)
     done = "fitted curves"
 
