@@ -101,12 +101,16 @@ def add_markers(obj, keyposes, target="SCENE"):
         raise KeyposeError(f"marker target must be SCENE or ACTION, not {target!r}")
     guards.require_markable(obj, target)
     writing.replace_markers(writing.marker_collections(obj, target)[0], scene_frames(keyposes))
+    if target == "SCENE":
+        writing.mark_timeline_of([obj])
 
 
-def mark_scene(all_keyposes):
-    """The scene's markers for the key poses of several armatures: the timeline is one for all."""
+def mark_scene(all_keyposes, armatures=()):
+    """The scene's markers for the key poses of several armatures (those of `armatures`, recorded
+    so that a reduction to the markers knows whose they are): the timeline is one for all."""
     frames = sorted({frame for keyposes in all_keyposes for frame in scene_frames(keyposes)})
     writing.replace_markers(bpy.context.scene.timeline_markers, frames)
+    writing.mark_timeline_of(armatures)
 
 
 def clear_markers(obj, target="ALL"):
@@ -237,12 +241,12 @@ def reduce(obj, keyposes=None, in_place=False, max_error_cm=None, n_frames=None,
 
 def _frames_to_keep(obj, keyposes, frames):
     """The KeyPoses a reduction keeps: `keyposes` (default: those `detect` remembered), or with
-    `frames` (scene frames) exactly those, on the range of `keyposes` (default: the detected range
-    when the key poses were found in the action it plays, else the action's whole range).
+    `frames` (scene frames) exactly those, on the range of `keyposes` (default: the detected range,
+    the action's whole range when nothing was detected).
     A frame that is not a whole number or lies outside the range is an error, raised here."""
     if frames is None:
         return keyposes if keyposes is not None else stored_keyposes(obj)
-    if keyposes is None and obj.keypose.method and obj.keypose.action == getattr(object_action(obj)[0], "name", None):
+    if keyposes is None and obj.keypose.method:
         keyposes = stored_keyposes(obj)
     if keyposes is None:
         first, last = frame_range(obj)

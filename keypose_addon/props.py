@@ -171,6 +171,8 @@ class KEYPOSE_PG_scene(PropertyGroup):
     frame_end: IntProperty(name="End", default=250)
     in_place: BoolProperty(name="In Place",
                            description="Reduce the action itself instead of a copy")
+    timeline_of: StringProperty(name="Timeline Markers Of",
+                                description="The armatures whose key poses the scene's Keypose markers are, as JSON")
     show_curve: BoolProperty(name="Show Curve", default=True,
                              description="Draw the detector's curve and the key poses over the Dope Sheet "
                                          "and Timeline")

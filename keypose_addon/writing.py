@@ -6,6 +6,8 @@ keys inside the frame range it is given: the keys outside keep every attribute t
 recomputes automatic handles, as after any edit).
 """
 
+import json
+
 import bpy
 import numpy as np
 
@@ -35,6 +37,16 @@ def marker_collections(obj, target):
     if target in {'ACTION', 'ALL'} and action is not None:
         found.append(action.pose_markers)
     return found
+
+
+def mark_timeline_of(armatures):
+    """Record whose key poses the scene's Keypose markers now are (none recorded: anyone's)."""
+    bpy.context.scene.keypose.timeline_of = json.dumps(sorted(obj.name for obj in armatures))
+
+
+def timeline_shared_with(obj):
+    """The other armatures whose key poses the scene's markers are too (detected together)."""
+    return [name for name in json.loads(bpy.context.scene.keypose.timeline_of or "[]") if name != obj.name]
 
 
 def remove_own_markers(markers):

@@ -12,7 +12,7 @@ from bpy_extras.wm_utils.progress_report import ProgressReport
 
 from ..core.detectors import DETECTORS
 from ..core.skeleton import BODY_POINTS
-from ..keypose_addon import api, curves, editing, guards
+from ..keypose_addon import api, curves, editing, guards, writing
 from ..keypose_addon.prefs import exact_sampling
 from ..keypose_addon.props import (
     body_point_properties,
@@ -49,7 +49,7 @@ class KEYPOSE_OT_detect(ReportingOperator, Operator):
         found = []
         message, warnings = self.each_armature(context, lambda c, obj: self.detect_armature(c, obj, found))
         if self.markers and self.target == 'SCENE':
-            api.mark_scene(found)
+            api.mark_scene([keyposes for _, keyposes in found], [obj for obj, _ in found])
         return message, warnings
 
     def detect_armature(self, context, obj, found):
@@ -66,7 +66,7 @@ class KEYPOSE_OT_detect(ReportingOperator, Operator):
         if self.markers and self.target == 'ACTION':
             api.add_markers(obj, keyposes, self.target)
         curves.remember(obj, keyposes)
-        found.append(keyposes)
+        found.append((obj, keyposes))
         frames = api.scene_frames(keyposes)
         return f"{len(frames)} key poses ({self.method}): {_frame_list(frames)}", keyposes.warnings
 
@@ -118,6 +118,10 @@ class KEYPOSE_OT_reduce(ReportingOperator, Operator):
         """(the frames of the markers to keep, None for the detected key poses; why not the markers)."""
         if self.source == 'DETECTED':
             return None, []
+        others = writing.timeline_shared_with(obj) if self.target == 'SCENE' else []
+        if others:
+            return None, [f"the timeline's markers are the key poses of {', '.join(others)} too: reduced to "
+                          "the detected key poses (edit pose markers, Markers: Action, for one armature)"]
         frames = editing.marker_frames(obj, self.target)
         if frames:
             return frames, []

@@ -7,7 +7,7 @@ import importlib
 import numpy as np
 import pytest
 
-from tests.blender.test_robustness import assert_same, fcurve_keys, snapshot, undo_and_redo
+from tests.blender.test_robustness import assert_same, fcurve_keys, second_armature, select_only, snapshot, undo_and_redo
 from tests.blender.test_ui import RecordingLayout
 
 
@@ -94,6 +94,26 @@ def test_without_markers_the_detected_key_poses_are_kept_with_a_warning(bpy, kp,
     assert "no Keypose markers" in capfd.readouterr().out
     first, last = obj.keypose.frame_start, obj.keypose.frame_start + obj.keypose.n_frames - 1
     assert keyed_frames(kp, obj) == {first, last, *(k.frame for k in obj.keypose.keyposes)}
+
+
+def test_timeline_markers_of_several_armatures_are_not_one_armatures_key_poses(bpy, kp, synthetic, capfd):
+    first, second = synthetic[0], second_armature(bpy, kp)
+    select_only(bpy, first, second)
+    assert bpy.ops.keypose.detect() == {'FINISHED'}  # the timeline: the key poses of both
+    own = {obj.name: {k.frame for k in obj.keypose.keyposes} for obj in (first, second)}
+    assert own[first.name] != own[second.name]
+    select_only(bpy, first)
+    capfd.readouterr()
+    assert bpy.ops.keypose.reduce() == {'FINISHED'}
+    assert "the key poses of Second too" in capfd.readouterr().out
+    ends = {1, first.keypose.n_frames}
+    assert keyed_frames(kp, first) == ends | own[first.name]  # not the second's
+    bpy.ops.ed.undo_push(message="reduced")
+    kp.actions.assign_action(first, bpy.data.actions["Synthetic"], kp.actions.object_action(first)[1])
+    assert bpy.ops.keypose.detect() == {'FINISHED'}  # now the timeline is the first's alone
+    bpy.context.scene.timeline_markers.new("KP added", frame=77)
+    assert bpy.ops.keypose.reduce() == {'FINISHED'}
+    assert keyed_frames(kp, first) == ends | own[first.name] | {77}
 
 
 def test_undo_restores_the_action_after_reducing_to_the_markers(bpy, kp, edited):
