@@ -76,8 +76,9 @@ KEYPOSE_OT_detect.__annotations__.update(body_point_properties(MAP_PREFIX))
 
 
 class KEYPOSE_OT_reduce(ReportingOperator, Operator):
-    """Key the action only on the key poses found (or more frames, to a max error in cm), each
-    channel only where it needs a key, with handles fitted to the original"""
+    """Key the action only on the key poses (Keypose's markers as they are now, or as detected; or
+    more frames, to a max error in cm), each channel only where it needs a key, with handles fitted
+    to the original"""
 
     bl_idname = "keypose.reduce"
     bl_label = "Reduce to Key Poses"

@@ -164,6 +164,12 @@ def test_a_marker_moved_out_of_the_range_is_refused_naming_its_frame(bpy, kp, ed
 # ---------------------------------------------------------------------------- the key-pose list
 
 
+def test_the_loops_operators_are_undoable(bpy, keypose):
+    for name in ("add_keypose", "remove_keypose", "blocking", "fitted_curves", "save_poses"):
+        cls = getattr(bpy.types, f"KEYPOSE_OT_{name}")
+        assert cls.bl_idname == f"keypose.{name}" and {'REGISTER', 'UNDO'} <= cls.bl_options
+
+
 def draw_list(bpy, keypose):
     panel = importlib.import_module(keypose.__name__ + ".ui.keypose_list")
     layout = ListLayout(bpy)
@@ -235,8 +241,6 @@ def test_add_and_delete_keep_the_markers_and_the_stored_key_poses_in_step(bpy, k
 def test_list_edits_of_pose_markers_are_undoable(bpy, kp, synthetic):
     obj = synthetic[0]
     assert bpy.ops.keypose.detect(method="energy", target='ACTION') == {'FINISHED'}
-    for name in ("add_keypose", "remove_keypose"):
-        assert {'REGISTER', 'UNDO'} <= getattr(bpy.types, f"KEYPOSE_OT_{name}").bl_options
     bpy.context.scene.frame_set(5)
     name = obj.name
     undo_and_redo(bpy, kp, bpy.ops.keypose.add_keypose, target='ACTION')
