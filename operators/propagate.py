@@ -35,7 +35,7 @@ class KEYPOSE_OT_propagate(ReportingOperator, Operator):
     def run(self, context):
         source = target_armatures(context)[0]
         reference = api.stored_keyposes(source)  # before anything changes
-        found = []
+        found, carried_to = [], []
 
         def carry(_context, obj):
             if obj == source:
@@ -45,11 +45,12 @@ class KEYPOSE_OT_propagate(ReportingOperator, Operator):
             if self.target == 'ACTION':
                 api.add_markers(obj, keyposes, 'ACTION')
             found.append(keyposes)
+            carried_to.append(obj)
             return f"{len(keyposes.frames)} key poses (cost {cost:.2f})", keyposes.warnings
 
         message, warnings = self.each_armature(context, carry)
         if self.target == 'SCENE':
-            api.mark_scene([reference] + found)
+            api.mark_scene([reference] + found, [source] + carried_to)
         return message, warnings
 
 

@@ -7,7 +7,14 @@ import importlib
 import numpy as np
 import pytest
 
-from tests.blender.test_robustness import assert_same, fcurve_keys, second_armature, select_only, snapshot, undo_and_redo
+from tests.blender.test_robustness import (
+    assert_same,
+    fcurve_keys,
+    second_armature,
+    select_only,
+    snapshot,
+    undo_and_redo,
+)
 from tests.blender.test_ui import RecordingLayout
 
 
