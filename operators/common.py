@@ -33,6 +33,16 @@ def poll_armature(cls, context, needs_action=True):
     return True
 
 
+def poll_stored(cls, context, attribute, message):
+    """`poll_armature`, and one of the armatures has `obj.keypose.<attribute>` (else says `message`)."""
+    if not poll_armature(cls, context):
+        return False
+    if not any(getattr(obj.keypose, attribute) for obj in target_armatures(context)):
+        cls.poll_message_set(message)
+        return False
+    return True
+
+
 class ReportingOperator:
     """Mix-in: `run(context)` returns (message, warnings); a KeyposeError becomes an error report.
 

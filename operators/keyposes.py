@@ -21,7 +21,7 @@ from ..keypose_addon.props import (
     reduce_properties,
     target_property,
 )
-from .common import ReportingOperator, poll_armature, target_armatures
+from .common import ReportingOperator, poll_armature, poll_stored, target_armatures
 
 MAP_PREFIX = "map_"
 
@@ -90,12 +90,7 @@ class KEYPOSE_OT_reduce(ReportingOperator, Operator):
 
     @classmethod
     def poll(cls, context):
-        if not poll_armature(cls, context):
-            return False
-        if not any(obj.keypose.method for obj in target_armatures(context)):
-            cls.poll_message_set("Detect key poses first")
-            return False
-        return True
+        return poll_stored(cls, context, "method", "Detect key poses first")
 
     def run(self, context):
         return self.each_armature(context, self.reduce_armature)

@@ -1,27 +1,25 @@
 """The animator's loop on the key poses: add and delete them by hand, preview the reduction as
 stepped blocking and go back to its curves, save them as pose assets.
 
-The list's operators work on the active armature (the list is its key poses); the blocking ones
+The list's operators work on the active armature (the list is its key poses); the blocking one
 on every selected armature, as `keypose.reduce` does.
 """
 
-from bpy.props import IntProperty
+from bpy.props import BoolProperty, IntProperty
 from bpy.types import Operator
 
 from ..keypose_addon import blocking, editing, poses
 from ..keypose_addon.props import target_property
-from .common import ReportingOperator, poll_armature, target_armatures
+from .common import ReportingOperator, poll_stored, target_armatures
 
 
 def poll_keyposes(cls, context):
-    """An armature with key poses found (the active one)."""
-    if not poll_armature(cls, context, needs_action=False):
-        return False
-    obj = context.active_object
-    if obj is None or obj.type != 'ARMATURE' or not obj.keypose.method:
-        cls.poll_message_set("Detect key poses first")
-        return False
-    return True
+    return poll_stored(cls, context, "method", "Detect key poses first")
+
+
+def active_armature(context):
+    """The armature whose key poses the list shows: the active one (else the first selected)."""
+    return target_armatures(context)[0]
 
 
 class KEYPOSE_OT_add_keypose(ReportingOperator, Operator):
@@ -40,7 +38,7 @@ class KEYPOSE_OT_add_keypose(ReportingOperator, Operator):
 
     def run(self, context):
         frame = self.frame if self.properties.is_property_set("frame") else context.scene.frame_current
-        editing.add_keypose(context.active_object, frame, self.target)
+        editing.add_keypose(active_armature(context), frame, self.target)
         return f"key pose added at frame {frame}", []
 
 
@@ -59,49 +57,32 @@ class KEYPOSE_OT_remove_keypose(ReportingOperator, Operator):
         return poll_keyposes(cls, context)
 
     def run(self, context):
-        obj = context.active_object
+        obj = active_armature(context)
         frame = editing.remove_keypose(obj, self.index if self.index >= 0 else obj.keypose.active_keypose,
                                        self.target)
         return f"key pose at frame {frame} deleted", []
 
 
-class BlockingOperator(ReportingOperator):
-    """What the two blocking operators share: `change(obj)` on every reduced armature, said as `done`."""
-
-    @classmethod
-    def poll(cls, context):
-        if not poll_armature(cls, context):
-            return False
-        if not any(obj.keypose.reduced_action for obj in target_armatures(context)):
-            cls.poll_message_set("Reduce the action first")
-            return False
-        return True
-
-    def run(self, context):
-        def change(context, obj):
-            self.change(obj)
-            return f"{obj.animation_data.action.name}: {self.done}", []
-        return self.each_armature(context, change)
-
-
-class KEYPOSE_OT_blocking(BlockingOperator, Operator):
-    """Hold every reduced key until the next (stepped interpolation), to review the key poses as blocking"""
+class KEYPOSE_OT_blocking(ReportingOperator, Operator):
+    """Stepped: hold every reduced key until the next, to review the key poses as blocking. Not
+    stepped: back to the curves the reduction fitted"""
 
     bl_idname = "keypose.blocking"
     bl_label = "Blocking Preview"
     bl_options = {'REGISTER', 'UNDO'}
-    change = staticmethod(blocking.step)
-    done = "stepped keys"
 
+    stepped: BoolProperty(name="Stepped", default=True,
+                          description="Stepped interpolation (off: back to the fitted curves)")
 
-class KEYPOSE_OT_fitted_curves(BlockingOperator, Operator):
-    """Back from the blocking preview to the curves the reduction fitted"""
+    @classmethod
+    def poll(cls, context):
+        return poll_stored(cls, context, "reduced_action", "Reduce the action first")
 
-    bl_idname = "keypose.fitted_curves"
-    bl_label = "Back to Curves"
-    bl_options = {'REGISTER', 'UNDO'}
-    change = staticmethod(blocking.fit)
-    done = "fitted curves"
+    def run(self, context):
+        def change(context, obj):
+            (blocking.step if self.stepped else blocking.fit)(obj)
+            return f"{obj.animation_data.action.name}: {'stepped keys' if self.stepped else 'fitted curves'}", []
+        return self.each_armature(context, change)
 
 
 class KEYPOSE_OT_save_poses(ReportingOperator, Operator):
@@ -117,9 +98,8 @@ class KEYPOSE_OT_save_poses(ReportingOperator, Operator):
         return poll_keyposes(cls, context)
 
     def run(self, context):
-        saved = poses.save_poses(context.active_object)
+        saved = poses.save_poses(active_armature(context))
         return f"{len(saved)} pose assets saved: {saved[0].name} … {saved[-1].name}", []
 
 
-classes = (KEYPOSE_OT_add_keypose, KEYPOSE_OT_remove_keypose, KEYPOSE_OT_blocking, KEYPOSE_OT_fitted_curves,
-           KEYPOSE_OT_save_poses)
+classes = (KEYPOSE_OT_add_keypose, KEYPOSE_OT_remove_keypose, KEYPOSE_OT_blocking, KEYPOSE_OT_save_poses)

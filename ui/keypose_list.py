@@ -3,7 +3,7 @@ and the pose assets; under the Keypose panel of each sidebar."""
 
 from bpy.types import Panel, UIList
 
-from .panels import KEYPOSE_PT_dopesheet, KEYPOSE_PT_graph, KEYPOSE_PT_view3d
+from . import panels
 
 
 class KEYPOSE_UL_keyposes(UIList):
@@ -33,10 +33,9 @@ def draw_keyposes(panel, context):
     column.operator("keypose.add_keypose", text="", icon='ADD').target = target
     column.operator("keypose.remove_keypose", text="", icon='REMOVE').target = target
     if found.reduced_action:
-        if found.stepped:
-            layout.operator("keypose.fitted_curves", icon='IPO_BEZIER')
-        else:
-            layout.operator("keypose.blocking", icon='IPO_CONSTANT')
+        back = found.stepped
+        layout.operator("keypose.blocking", text="Back to Curves" if back else "Blocking Preview",
+                        icon='IPO_BEZIER' if back else 'IPO_CONSTANT').stepped = not back
     layout.operator("keypose.save_poses", icon='ASSET_MANAGER')
 
 
@@ -49,19 +48,10 @@ class KeyPosesPanel(Panel):
     draw = draw_keyposes
 
 
-class KEYPOSE_PT_keyposes_view3d(KeyPosesPanel):
-    bl_space_type = 'VIEW_3D'
-    bl_parent_id = KEYPOSE_PT_view3d.__name__
+def sub_panel(parent):
+    """The Key Poses panel under `parent`, in its sidebar."""
+    name = parent.__name__.replace("KEYPOSE_PT_", "KEYPOSE_PT_keyposes_")
+    return type(name, (KeyPosesPanel,), {"bl_space_type": parent.bl_space_type, "bl_parent_id": parent.__name__})
 
 
-class KEYPOSE_PT_keyposes_dopesheet(KeyPosesPanel):
-    bl_space_type = 'DOPESHEET_EDITOR'
-    bl_parent_id = KEYPOSE_PT_dopesheet.__name__
-
-
-class KEYPOSE_PT_keyposes_graph(KeyPosesPanel):
-    bl_space_type = 'GRAPH_EDITOR'
-    bl_parent_id = KEYPOSE_PT_graph.__name__
-
-
-classes = (KEYPOSE_UL_keyposes, KEYPOSE_PT_keyposes_view3d, KEYPOSE_PT_keyposes_dopesheet, KEYPOSE_PT_keyposes_graph)
+classes = (KEYPOSE_UL_keyposes, *(sub_panel(parent) for parent in panels.classes))

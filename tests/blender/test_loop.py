@@ -172,7 +172,7 @@ def test_a_marker_moved_out_of_the_range_is_refused_naming_its_frame(bpy, kp, ed
 
 
 def test_the_loops_operators_are_undoable(bpy, keypose):
-    for name in ("add_keypose", "remove_keypose", "blocking", "fitted_curves", "save_poses"):
+    for name in ("add_keypose", "remove_keypose", "blocking", "save_poses"):
         cls = getattr(bpy.types, f"KEYPOSE_OT_{name}")
         assert cls.bl_idname == f"keypose.{name}" and {'REGISTER', 'UNDO'} <= cls.bl_options
 
@@ -208,6 +208,11 @@ def test_the_list_shows_frame_time_and_score_and_a_click_jumps_there(bpy, kp, ke
     assert found.fps == 120.0 and found.frame_start == 1
     found.active_keypose = 2
     assert bpy.context.scene.frame_current == item.frame
+    assert bpy.ops.keypose.reduce() == {'FINISHED'}
+    blocking = bpy.context.window_manager.operator_properties_last("keypose.blocking")
+    for stepped in (False, True):  # the button steps the keys, then brings the curves back
+        assert draw_list(bpy, keypose)[1].operators[2] == "keypose.blocking" and blocking.stepped != stepped
+        assert bpy.ops.keypose.blocking(stepped=not stepped) == {'FINISHED'}
 
 
 def test_add_and_delete_keep_the_markers_and_the_stored_key_poses_in_step(bpy, kp, synthetic):
@@ -285,7 +290,7 @@ def test_stepped_preview_holds_each_pose_and_going_back_is_exact(bpy, kp, synthe
             assert fc.evaluate(b[0] - 0.5) == pytest.approx(a[1], abs=1e-7)
             held += abs(b[1] - a[1]) > 1e-3
     assert held  # and the poses differ
-    assert bpy.ops.keypose.fitted_curves() == {'FINISHED'} and not obj.keypose.stepped
+    assert bpy.ops.keypose.blocking(stepped=False) == {'FINISHED'} and not obj.keypose.stepped
     assert curves_of(kp, obj) == fitted  # exactly the fitted curves
 
 
@@ -301,7 +306,7 @@ def test_reduce_stepped_writes_the_same_keys_stepped(bpy, kp, synthetic):
     assert interpolations(kp, obj) == {'CONSTANT'} and obj.keypose.stepped
     assert {k: v[:3] for k, v in curves_of(kp, obj).items()} == {k: v[:3] for k, v in fitted.items()}
     name = obj.name
-    undo_and_redo(bpy, kp, bpy.ops.keypose.fitted_curves)
+    undo_and_redo(bpy, kp, bpy.ops.keypose.blocking, stepped=False)
     obj = bpy.data.objects[name]  # undo makes new Python objects
     assert interpolations(kp, obj) == {'BEZIER'} and curves_of(kp, obj) == fitted
 
@@ -368,7 +373,7 @@ def test_saving_poses_needs_key_poses(bpy, kp, synthetic):
     assert not bpy.ops.keypose.save_poses.poll()
     obj = synthetic[0]
     assert bpy.ops.keypose.detect(method="energy") == {'FINISHED'}
-    bpy.data.actions.remove(obj.animation_data.action)
+    obj.animation_data.action.name = "Renamed"
     before = snapshot(bpy, kp)
     with pytest.raises(RuntimeError, match="is gone"):
         bpy.ops.keypose.save_poses()
