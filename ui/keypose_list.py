@@ -1,7 +1,7 @@
 """The Key Poses sub-panel: the list of the armature's key poses, editable, the blocking preview
 and the pose assets; under the Keypose panel of each sidebar."""
 
-from bpy.types import Panel, UIList
+from bpy.types import UIList
 
 from . import panels
 
@@ -39,12 +39,10 @@ def draw_keyposes(panel, context):
     layout.operator("keypose.save_poses", icon='ASSET_MANAGER')
 
 
-class KeyPosesPanel(Panel):
-    """What the three sub-panels share; only its subclasses are registered."""
+class KeyPosesPanel(panels.KeyposePanel):
+    """What the three sub-panels share (the Keypose panel's sidebar tab); only its subclasses are registered."""
 
     bl_label = "Key Poses"
-    bl_region_type = 'UI'
-    bl_category = "Keypose"
     draw = draw_keyposes
 
 
