@@ -4,6 +4,7 @@
     kp = api.detect(obj)                         # key poses, remembered on the armature
     api.add_markers(obj, kp, target="SCENE")     # "KP 1", "KP 2" ... markers
     report = api.reduce(obj, kp)                 # a reduced copy of the action, with its error
+    api.reduce(obj, frames=[12, 40, 77])         # keeping exactly these scene frames (and the ends)
 
 Frames in a `KeyPoses` are indices into the sampled range; `keyposes.frame_start` is the scene
 frame of index 0 (set by `detect`). Errors are `core.errors.KeyposeError`s, raised before
