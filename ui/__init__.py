@@ -1,11 +1,15 @@
 """Panels in the sidebars of the 3D Viewport, Dope Sheet and Graph Editor, and the import menu entry."""
 
-from ..keypose_addon.registration import register_classes, unregister_classes
+import bpy
+
 from . import keypose_list, menus, overlay, panels
+
+PANELS = panels.classes + keypose_list.classes  # sub-panels after their parents
+_register_panels, _unregister_panels = bpy.utils.register_classes_factory(PANELS)  # type: ignore[func-returns-value, misc]  # stub says None
 
 
 def register():
-    register_classes(panels.classes + keypose_list.classes)  # sub-panels after their parents
+    _register_panels()
     menus.register()
     overlay.register()
 
@@ -13,4 +17,4 @@ def register():
 def unregister():
     overlay.unregister()
     menus.unregister()
-    unregister_classes(panels.classes + keypose_list.classes)
+    _unregister_panels()
