@@ -13,7 +13,7 @@ import bpy
 import numpy as np
 
 from ..core.io import read_rig
-from . import writing
+from . import sampling, writing
 from .actions import new_action, new_fcurve
 
 STUB_LENGTH = 0.05  # metres: a tail for bones the rig gives no length (Blender drops those)
@@ -100,7 +100,7 @@ def _add_action(obj, rig, names, action_name, frame_start):
         pb = obj.pose.bones[name]
         rest = np.array(bone.matrix_local)[:3, :3]
         basis = rest.T @ rig.local_rotations[:, j] @ rest
-        channels = [("rotation_quaternion", writing.quaternion_continuity(matrices_to_quaternions(basis)))]
+        channels = [("rotation_quaternion", sampling.quaternion_continuity(matrices_to_quaternions(basis)))]
         if rig.parents[j] < 0:
             channels.append(("location", (rig.root_positions - heads[0]) @ rest))
         for attribute, values in channels:
