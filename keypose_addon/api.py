@@ -12,20 +12,20 @@ anything in the .blend has changed.
 """
 
 import json
-from numbers import Real
+import numbers
 
 import bpy
 import numpy as np
 
 from ..core.compress import reduce_animation
 from ..core.contacts import find_contacts
-from ..core.detectors import DEFAULT_METHOD, KeyPoses
+from ..core.detectors import DEFAULT_METHOD, KeyPoses, get_detector
 from ..core.detectors import detect as core_detect
-from ..core.errors import KeyposeError, MotionError
+from ..core.errors import KeyposeError, MotionError, ParameterError
 from ..core.propagate import propagate as core_propagate
 from ..core.skeleton import BODY_POINTS
 from . import blocking, compression, fastsample, guards, sampling, writing
-from .actions import action_fcurves, assign_action, copy_without_keys, object_action
+from .actions import action_fcurves, assign_action, copy_without_keys, missing_action, object_action
 
 REDUCED_SUFFIX = ".keyposes"
 
@@ -70,6 +70,7 @@ def detect(obj, method=DEFAULT_METHOD, frame_start=None, frame_end=None, body_ma
     """
     sampling.require_armature(obj)
     guards.require_local(obj)  # the key poses are remembered on it
+    get_detector(method, **params)  # a bad method or parameter fails before the motion is sampled
     start, end = frame_range(obj, frame_start, frame_end)
     notes = []
     motion = sample(obj, start, end, exact, progress, warnings=notes)
@@ -187,7 +188,7 @@ def reduce(obj, keyposes=None, in_place=False, max_error_cm=None, n_frames=None,
     n_frames = _frame_target(max_error_cm, n_frames, ratio, keyposes)
     action, slot = object_action(obj)
     if action is None:
-        raise MotionError(f"{obj.name}: the armature has no action to reduce")
+        raise MotionError(missing_action(obj, "to reduce"))
     guards.require_local(action)
     first = first_frame(keyposes)
     last = first + keyposes.n_frames - 1
@@ -196,8 +197,8 @@ def reduce(obj, keyposes=None, in_place=False, max_error_cm=None, n_frames=None,
     fake_user = action.use_fake_user
     backup = action.copy() if in_place else None  # what a failure half-way puts back: never half-written keys
     try:
-        def contacts_of(positions):
-            return find_contacts(sampling.motion_of(obj, positions), body_map(obj))
+        def contacts_of(positions):  # with the rest pose, which says where the character's up is
+            return find_contacts(sampling.motion_of(obj, positions, first), body_map(obj))
 
         def written(fcurves):
             return fcurves if in_place else _copy_action(obj, action, slot, fcurves, first, last)
@@ -252,7 +253,7 @@ def _frames_to_keep(obj, keyposes, frames):
     else:
         first, n_frames, fps = first_frame(keyposes), keyposes.n_frames, keyposes.fps
     for frame in frames:
-        if isinstance(frame, bool) or not isinstance(frame, Real) or not float(frame).is_integer():
+        if isinstance(frame, bool) or not isinstance(frame, numbers.Real) or not float(frame).is_integer():
             raise KeyposeError(f"frame {frame!r} to keep is not a whole scene frame")
         if not first <= frame <= first + n_frames - 1:
             raise KeyposeError(f"frame {int(frame)} to keep is outside the range {first}..{first + n_frames - 1} "
@@ -265,8 +266,11 @@ def _frames_to_keep(obj, keyposes, frames):
 
 def _frame_target(max_error_cm, n_frames, ratio, keyposes):
     """The number of frames asked for (None: key poses, or refinement to `max_error_cm`)."""
-    given = [name for name, v in (("max_error_cm", max_error_cm), ("n_frames", n_frames), ("ratio", ratio))
-             if v is not None]
+    values = {"max_error_cm": max_error_cm, "n_frames": n_frames, "ratio": ratio}
+    given = [name for name, v in values.items() if v is not None]
+    for name in given:
+        if isinstance(values[name], bool) or not isinstance(values[name], numbers.Real):
+            raise ParameterError(f"{name} must be a number, not {values[name]!r} ({type(values[name]).__name__})")
     if len(given) > 1:
         raise KeyposeError(f"give one of max_error_cm, n_frames and ratio, not {' and '.join(given)}")
     if max_error_cm is not None and not max_error_cm > 0:

@@ -3,9 +3,10 @@ the keys and values of F-curves.
 
 The exact way: `scene.frame_set` per frame, so constraints, drivers and the NLA act as they do
 on screen, then read every pose bone's head (armature space) and apply the object's world
-matrix (`fastsample` is the fast way). Positions are Blender units, Z up. F-curves are read in
-bulk (`foreach_get`) and evaluated in numpy where Blender's evaluation is modelled
-(core/fcurves.py), else with `FCurve.evaluate`.
+matrix (`fastsample` is the fast way). Positions are real metres, Z up: Blender units times the
+scene's unit scale (`metres_per_unit`), so a scene set up in centimetres (unit scale 0.01)
+measures what a metre scene does. F-curves are read in bulk (`foreach_get`) and evaluated in
+numpy where Blender's evaluation is modelled (core/fcurves.py), else with `FCurve.evaluate`.
 """
 
 import bpy
@@ -14,9 +15,33 @@ import numpy as np
 from ..core.errors import MotionError
 from ..core.fcurves import FCurveKeys, TimeMaps, on_every_key
 from ..core.motion import Motion
-from .actions import object_action
+from ..core.rotations import quaternion_continuity
+from .actions import frame_range, missing_action, object_action
 
 MAX_FRAMES = 1_000_000  # over 2 hours at 120 fps: a longer range is a mistake, not a take
+
+
+def metres_per_unit(scene):
+    """Real metres in one Blender unit: the scene's unit scale (Blender's unit system 'NONE'
+    shows raw units, and a unit is then a metre, as Blender's FBX exporter takes it)."""
+    units = scene.unit_settings
+    return 1.0 if units.system == 'NONE' else float(units.scale_length)
+
+
+def in_metres(positions, scene):
+    """`positions` in Blender units, scaled in place to real metres (see `metres_per_unit`)."""
+    scale = metres_per_unit(scene)
+    if scale != 1.0:
+        positions *= scale
+    return positions
+
+
+def rest_heads(obj, names, scene):
+    """(J, 3) the bone heads of `names` in the rest pose, where the object stands now, in real
+    metres: the character's own up (`core.motion.upright`)."""
+    heads = np.array([obj.data.bones[n].head_local for n in names], dtype=np.float64).reshape(-1, 3)
+    world = np.array(obj.matrix_world)
+    return in_metres(heads @ world[:3, :3].T + world[:3, 3], scene)
 
 
 def require_armature(obj):
@@ -34,14 +59,16 @@ def require_frame_range(obj, frame_start, frame_end):
                           "frames; give a shorter frame range")
 
 
-def motion_of(obj, positions):
-    """A Motion of `obj`'s bones (bone_hierarchy order) at `positions` (T, J, 3), at the scene's
-    frame rate, named after the object and its action."""
+def motion_of(obj, positions, frame_start):
+    """A Motion of `obj`'s bones (bone_hierarchy order) at `positions` (T, J, 3) in real metres,
+    at the scene's frame rate, named after the object and its action, with its rest pose
+    (`rest_heads`) and the scene frame of its first row."""
     names, parents = bone_hierarchy(obj)
     action, _ = object_action(obj)
     source = f"{obj.name}/{action.name}" if action else obj.name
-    render = bpy.context.scene.render
-    return Motion(positions, names, parents, render.fps / render.fps_base, source)
+    scene = bpy.context.scene
+    return Motion(positions, names, parents, scene.render.fps / scene.render.fps_base, source,
+                  rest_heads(obj, names, scene), frame_start)
 
 
 def bone_hierarchy(obj):
@@ -59,11 +86,11 @@ def bone_hierarchy(obj):
 
 
 def action_frame_range(obj):
-    """The first and last frame of the action that animates `obj` (its manual range if set)."""
-    action, _ = object_action(obj)
+    """The first and last frame of the action that animates `obj` (`actions.frame_range`)."""
+    action, slot = object_action(obj)
     if action is None:
-        raise MotionError(f"{obj.name}: the armature has no action to find key poses in")
-    start, end = action.frame_range
+        raise MotionError(missing_action(obj, "to find key poses in"))
+    start, end = frame_range(action, slot)
     return int(round(start)), int(round(end))
 
 
@@ -103,7 +130,7 @@ def sample_exact(obj, frame_start, frame_end, progress=None):
         scene.frame_set(restore[0], subframe=restore[1])
         if progress:
             progress.leave_substeps()
-    return motion_of(obj, positions)
+    return motion_of(obj, in_metres(positions, scene), frame_start)
 
 
 def read_keys(fc, frames=None, co=None):
@@ -175,16 +202,8 @@ def continuous_samples(fcurves, frames, dtype=np.float64):
 
 
 def _unwrap(angles):
-    """np.unwrap, which is five times slower than seeing that no step exceeds half a turn (most
-    mocap curves)."""
+    """np.unwrap, skipped where no step exceeds half a turn (most mocap curves)."""
     return angles if np.abs(np.diff(angles)).max(initial=0.0) <= np.pi else np.unwrap(angles)
-
-
-def quaternion_continuity(q):
-    """`q` (T, 4) with each quaternion's sign flipped to be nearest the one before it."""
-    dots = np.einsum("ij,ij->i", q[1:], q[:-1])
-    signs = np.cumprod(np.concatenate([[1.0], np.where(dots < 0, -1.0, 1.0)]))
-    return q * signs[:, None]
 
 
 def _quaternion_rows(fcurves):
