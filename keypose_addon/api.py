@@ -4,6 +4,7 @@
     kp = api.detect(obj)                         # key poses, remembered on the armature
     api.add_markers(obj, kp, target="SCENE")     # "KP 1", "KP 2" ... markers
     report = api.reduce(obj, kp)                 # a reduced copy of the action, with its error
+    api.reduce(obj, frames=[12, 40, 77])         # keeping exactly these scene frames (and the ends)
 
 Frames in a `KeyPoses` are indices into the sampled range; `keyposes.frame_start` is the scene
 frame of index 0 (set by `detect`). Errors are `core.errors.KeyposeError`s, raised before
@@ -11,6 +12,7 @@ anything in the .blend has changed.
 """
 
 import json
+import math
 import numbers
 
 import bpy
@@ -23,7 +25,7 @@ from ..core.detectors import detect as core_detect
 from ..core.errors import KeyposeError, MotionError, ParameterError
 from ..core.propagate import propagate as core_propagate
 from ..core.skeleton import BODY_POINTS
-from . import compression, fastsample, guards, reference, sampling, subframes, writing
+from . import blocking, compression, fastsample, guards, reference, sampling, subframes, writing
 from .actions import action_fcurves, assign_action, copy_without_keys, missing_action, object_action
 
 REDUCED_SUFFIX = ".keyposes"
@@ -115,12 +117,16 @@ def add_markers(obj, keyposes, target="SCENE"):
         raise KeyposeError(f"marker target must be SCENE or ACTION, not {target!r}")
     guards.require_markable(obj, target)
     writing.replace_markers(writing.marker_collections(obj, target)[0], scene_frames(keyposes))
+    if target == "SCENE":
+        writing.mark_timeline_of([obj])
 
 
-def mark_scene(all_keyposes):
-    """The scene's markers for the key poses of several armatures: the timeline is one for all."""
+def mark_scene(all_keyposes, armatures=()):
+    """The scene's markers for the key poses of several armatures (those of `armatures`, recorded
+    so that a reduction to the markers knows whose they are): the timeline is one for all."""
     frames = sorted({frame for keyposes in all_keyposes for frame in scene_frames(keyposes)})
     writing.replace_markers(bpy.context.scene.timeline_markers, frames)
+    writing.mark_timeline_of(armatures)
 
 
 def clear_markers(obj, target="ALL"):
@@ -172,7 +178,7 @@ def propagate(source, target, exact=None):
 
 
 def reduce(obj, keyposes=None, in_place=False, max_error_cm=None, n_frames=None, ratio=None,
-           keep_contacts=False, exact=None, progress=None):
+           keep_contacts=False, exact=None, progress=None, frames=None, stepped=False):
     """Reduce the action to keys on the key poses (and the range's first and last frame).
 
     Only key poses by default; with `max_error_cm`, more frames until the joint error (as
@@ -191,13 +197,16 @@ def reduce(obj, keyposes=None, in_place=False, max_error_cm=None, n_frames=None,
     it (`reference`); the report names the reference action, and whether it is itself reduced.
     The report's frames are scene frames (12.5 a half frame, where the action has keys between
     frames: it is reduced, keyed and measured on the grid of its keys, `subframes`).
-    `keyposes=None` takes those `detect` remembered; `exact` is `sample`'s.
+    `keyposes=None` takes those `detect` remembered; `frames` (scene frames, e.g. the markers as
+    the user left them) are kept instead of the key poses (see `_frames_to_keep`); `exact` is
+    `sample`'s. `stepped` leaves the result in stepped interpolation, as blocking is reviewed
+    (`blocking.fit` brings the fitted curves back).
     Errors are centimetres of the real world (Blender units times the scene's unit scale).
     Returns a dict for reports.
     """
     sampling.require_armature(obj)
     guards.require_local(obj)
-    keyposes = keyposes if keyposes is not None else stored_keyposes(obj)
+    keyposes = _frames_to_keep(obj, keyposes, frames)
     n_frames = _frame_target(max_error_cm, n_frames, ratio, keyposes)
     action, slot = object_action(obj)
     if action is None:
@@ -256,7 +265,35 @@ def reduce(obj, keyposes=None, in_place=False, max_error_cm=None, n_frames=None,
         "warnings": list(dict.fromkeys(warnings)),  # each measured window says the same
     }
     _remember_reduction(obj, report)
+    if stepped:
+        blocking.step(obj)
     return report
+
+
+def _frames_to_keep(obj, keyposes, frames):
+    """The KeyPoses a reduction keeps: `keyposes` (default: those `detect` remembered), or with
+    `frames` (scene frames) exactly those, on the range of `keyposes` (default: the detected range,
+    the action's whole range when nothing was detected).
+    A frame that is not a whole number or lies outside the range is an error, raised here."""
+    if frames is None:
+        return keyposes if keyposes is not None else stored_keyposes(obj)
+    if keyposes is None and obj.keypose.method:
+        keyposes = stored_keyposes(obj)
+    if keyposes is None:
+        first, last = frame_range(obj)
+        n_frames, fps = last - first + 1, bpy.context.scene.render.fps / bpy.context.scene.render.fps_base
+    else:
+        first, n_frames, fps = first_frame(keyposes), keyposes.n_frames, keyposes.fps
+    for frame in frames:
+        if isinstance(frame, bool) or not isinstance(frame, numbers.Real) or not float(frame).is_integer():
+            raise KeyposeError(f"frame {frame!r} to keep is not a whole scene frame")
+        if not first <= frame <= first + n_frames - 1:
+            raise KeyposeError(f"frame {int(frame)} to keep is outside the range {first}..{first + n_frames - 1} "
+                               "that is reduced")
+    indices = sorted({int(frame) - first for frame in frames})
+    kept = KeyPoses(indices, np.zeros(len(indices)), None, None, "frames", {}, n_frames, fps)
+    kept.frame_start = first
+    return kept
 
 
 def _frame_target(max_error_cm, n_frames, ratio, keyposes):
@@ -349,3 +386,6 @@ def _remember_reduction(obj, report):
     found.keys_before, found.keys_after = report["keys_before"], report["keys_after"]
     found.mean_error_cm, found.max_error_cm = report["mean_error_cm"], report["max_error_cm"]
     found.frames_kept = len(report["frames_kept"])
+    found.reduced_first = math.floor(report["frames_kept"][0])  # the keys it wrote lie in between
+    found.reduced_last = math.ceil(report["frames_kept"][-1])
+    found.stepped = False

@@ -6,6 +6,8 @@ keys inside the frame range it is given: the keys outside keep every attribute t
 recomputes automatic handles, as after any edit).
 """
 
+import json
+
 import bpy
 import numpy as np
 
@@ -36,6 +38,16 @@ def marker_collections(obj, target):
     return found
 
 
+def mark_timeline_of(armatures):
+    """Record whose key poses the scene's Keypose markers now are (none recorded: anyone's)."""
+    bpy.context.scene.keypose.timeline_of = json.dumps(sorted(obj.name for obj in armatures))
+
+
+def timeline_shared_with(obj):
+    """The other armatures whose key poses the scene's markers are too (detected together)."""
+    return [name for name in json.loads(bpy.context.scene.keypose.timeline_of or "[]") if name != obj.name]
+
+
 def remove_own_markers(markers):
     """Remove the add-on's markers from one marker list; the number removed."""
     own = [m for m in markers if is_own_marker(m)]
@@ -55,7 +67,7 @@ def key_count(fcurves):
     return sum(len(fc.keyframe_points) for fc in fcurves)
 
 
-def _enum_value(attribute, identifier):
+def enum_value(attribute, identifier):
     return bpy.types.Keyframe.bl_rna.properties[attribute].enum_items[identifier].value
 
 
@@ -91,9 +103,9 @@ def rekey(fcurve, frames, values, interpolation='BEZIER', handle_type='AUTO_CLAM
         keys[name][new] = co
     if handles is not None:
         keys["handle_left"][new], keys["handle_right"][new] = handles
-    keys["interpolation"][new] = _enum_value("interpolation", interpolation)
+    keys["interpolation"][new] = enum_value("interpolation", interpolation)
     for name in ("handle_left_type", "handle_right_type"):
-        keys[name][new] = _enum_value(name, handle_type)
+        keys[name][new] = enum_value(name, handle_type)
     for name, buf in keys.items():
         points.foreach_set(name, buf.ravel())
     fcurve.update()  # sorts the kept keys into place and computes the automatic handles

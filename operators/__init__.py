@@ -2,8 +2,8 @@
 
 import bpy
 
-from . import import_amc, keyposes, propagate, report
+from . import import_amc, keyposes, loop, propagate, report
 
-classes = keyposes.classes + import_amc.classes + report.classes + propagate.classes
+classes = keyposes.classes + loop.classes + import_amc.classes + report.classes + propagate.classes
 
 register, unregister = bpy.utils.register_classes_factory(classes)  # type: ignore[func-returns-value, misc]  # stub says None

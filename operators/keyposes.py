@@ -12,7 +12,7 @@ from bpy_extras.wm_utils.progress_report import ProgressReport
 
 from ..core.detectors import DETECTORS, params_by_name
 from ..core.skeleton import BODY_POINTS
-from ..keypose_addon import api, curves, guards
+from ..keypose_addon import api, curves, editing, guards, writing
 from ..keypose_addon.prefs import exact_sampling
 from ..keypose_addon.props import (
     body_point_properties,
@@ -21,7 +21,7 @@ from ..keypose_addon.props import (
     reduce_properties,
     target_property,
 )
-from .common import ReportingOperator, poll_armature, target_armatures
+from .common import ReportingOperator, poll_armature, poll_stored, target_armatures
 
 MAP_PREFIX = "map_"
 
@@ -49,7 +49,7 @@ class KEYPOSE_OT_detect(ReportingOperator, Operator):
         found = []
         message, warnings = self.each_armature(context, lambda c, obj: self.detect_armature(c, obj, found))
         if self.markers and self.target == 'SCENE':
-            api.mark_scene(found)
+            api.mark_scene([keyposes for _, keyposes in found], [obj for obj, _ in found])
         return message, warnings
 
     def detect_armature(self, context, obj, found):
@@ -69,7 +69,7 @@ class KEYPOSE_OT_detect(ReportingOperator, Operator):
         if self.markers and self.target == 'ACTION':
             api.add_markers(obj, keyposes, self.target)
         curves.remember(obj, keyposes)
-        found.append(keyposes)
+        found.append((obj, keyposes))
         frames = api.scene_frames(keyposes)
         notes = [f"{name} is not a parameter of {self.method}: ignored" for name in ignored]
         return f"{len(frames)} key poses ({self.method}): {_frame_list(frames)}", notes + keyposes.warnings
@@ -80,8 +80,9 @@ KEYPOSE_OT_detect.__annotations__.update(body_point_properties(MAP_PREFIX))
 
 
 class KEYPOSE_OT_reduce(ReportingOperator, Operator):
-    """Key the action only on the key poses found (or more frames, to a max error in cm), each
-    channel only where it needs a key, with handles fitted to the original"""
+    """Key the action only on the key poses (Keypose's markers as they are now, or as detected; or
+    more frames, to a max error in cm), each channel only where it needs a key, with handles fitted
+    to the original"""
 
     bl_idname = "keypose.reduce"
     bl_label = "Reduce to Key Poses"
@@ -89,23 +90,20 @@ class KEYPOSE_OT_reduce(ReportingOperator, Operator):
 
     in_place: BoolProperty(name="In Place", description="Change the action itself instead of a copy "
                            "(the copy is named <action>.keyposes; the original keeps a fake user)")
+    target: target_property()  # whose markers source MARKERS reads
 
     @classmethod
     def poll(cls, context):
-        if not poll_armature(cls, context):
-            return False
-        if not any(obj.keypose.method for obj in target_armatures(context)):
-            cls.poll_message_set("Detect key poses first")
-            return False
-        return True
+        return poll_stored(cls, context, "method", "Detect key poses first")
 
     def run(self, context):
         return self.each_armature(context, self.reduce_armature)
 
     def reduce_armature(self, context, obj):
         mode = self.reduce_mode
+        frames, notes = self.marker_frames(obj)
         with ProgressReport(context.window_manager) as progress:
-            result = api.reduce(obj, None, in_place=self.in_place,
+            result = api.reduce(obj, None, frames=frames, stepped=self.stepped, in_place=self.in_place,
                                 max_error_cm=self.max_error_cm if mode == 'ERROR' else None,
                                 n_frames=self.reduce_frames if mode == 'FRAMES' else None,
                                 ratio=self.reduce_ratio if mode == 'RATIO' else None,
@@ -114,7 +112,21 @@ class KEYPOSE_OT_reduce(ReportingOperator, Operator):
         message = (f"{result['action']}: {len(result['frames_kept'])} frames kept, keys "
                    f"{result['keys_before']} → {result['keys_after']}, error mean "
                    f"{result['mean_error_cm']:.2f} cm, max {result['max_error_cm']:.2f} cm")
-        return message, result["warnings"]
+        return message, notes + result["warnings"]
+
+    def marker_frames(self, obj):
+        """(the frames of the markers to keep, None for the detected key poses; why not the markers)."""
+        if self.source == 'DETECTED':
+            return None, []
+        others = writing.timeline_shared_with(obj) if self.target == 'SCENE' else []
+        if others:
+            return None, [f"the timeline's markers are the key poses of {', '.join(others)} too: reduced to "
+                          "the detected key poses (edit pose markers, Markers: Action, for one armature)"]
+        frames = editing.marker_frames(obj, self.target)
+        if frames:
+            return frames, []
+        where = "scene's timeline" if self.target == 'SCENE' else "action's pose markers"
+        return None, [f"no Keypose markers in the {where}: reduced to the detected key poses"]
 
 
 KEYPOSE_OT_reduce.__annotations__.update(reduce_properties())

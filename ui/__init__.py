@@ -2,9 +2,10 @@
 
 import bpy
 
-from . import menus, overlay, panels
+from . import keypose_list, menus, overlay, panels
 
-_register_panels, _unregister_panels = bpy.utils.register_classes_factory(panels.classes)  # type: ignore[func-returns-value, misc]  # stub says None
+PANELS = panels.classes + keypose_list.classes  # sub-panels after their parents
+_register_panels, _unregister_panels = bpy.utils.register_classes_factory(PANELS)  # type: ignore[func-returns-value, misc]  # stub says None
 
 
 def register():
