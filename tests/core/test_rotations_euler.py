@@ -31,22 +31,24 @@ def test_axis_rotations_broadcast_over_frames_and_are_orthonormal():
         np.testing.assert_allclose(r[1, 2], axis_rotation(axis, angles[1, 2]))
 
 
-def test_euler_order_is_the_channel_order_first_outermost():
-    angles = np.array([[0.3, -0.7, 1.1], [2.0, 0.1, -0.4]])
-    for order in ("ZYX", "XYZ", "YXZ", "zxy"):
-        expected = [axis_rotation(order[0], a[0]) @ axis_rotation(order[1], a[1]) @ axis_rotation(order[2], a[2])
-                    for a in angles]
+def test_euler_order_is_the_order_the_axes_apply_in():
+    angles = np.array([[0.3, -0.7, 1.1], [2.0, 0.1, -0.4]])  # indexed X, Y, Z
+    for order in ("ZYX", "XYZ", "YXZ", "ZXY", "XZY", "YZX"):
+        expected = []
+        for a in angles:
+            turn = np.eye(3)
+            for axis in order:  # the first axis applies first, so it is innermost
+                turn = axis_rotation(axis, a["XYZ".index(axis)]) @ turn
+            expected.append(turn)
         np.testing.assert_allclose(euler_matrix(angles, order), expected, atol=1e-12)
 
 
-def test_fewer_channels_and_no_channels():
-    angles = np.array([[0.5, -0.2]])
-    np.testing.assert_allclose(euler_matrix(angles, "XZ")[0], axis_rotation("X", 0.5) @ axis_rotation("Z", -0.2))
-    np.testing.assert_allclose(euler_matrix(angles[:, :1], "Y")[0], axis_rotation("Y", 0.5))
-    none = euler_matrix(np.zeros((4, 0)), "")
-    assert none.shape == (4, 3, 3) and none.flags.writeable
-    none[0, 0, 0] = 5.0  # a copy per frame, not a view of one identity
-    np.testing.assert_array_equal(none[1], np.eye(3))
+def test_an_axis_without_a_channel_turns_nothing():
+    angles = np.array([[0.5, 0.0, -0.2]])  # an X and a Z channel only
+    np.testing.assert_allclose(euler_matrix(angles, "XYZ")[0], axis_rotation("Z", -0.2) @ axis_rotation("X", 0.5),
+                               atol=1e-12)
+    np.testing.assert_allclose(euler_matrix(np.zeros((4, 3)), "ZXY"), np.broadcast_to(np.eye(3), (4, 3, 3)),
+                               atol=1e-15)
 
 
 def test_float32_angles_give_float64_matrices():
@@ -55,8 +57,3 @@ def test_float32_angles_give_float64_matrices():
     r = axis_rotation("Z", angle)
     assert r.dtype == np.float64
     np.testing.assert_array_equal(r, axis_rotation("Z", float(angle)))
-
-
-def test_no_channels_over_frames_and_joints_is_one_identity_each():
-    none = euler_matrix(np.zeros((2, 5, 0)), "")
-    np.testing.assert_array_equal(none, np.broadcast_to(np.eye(3), (2, 5, 3, 3)))
