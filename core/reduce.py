@@ -135,7 +135,7 @@ class Reduction(ChannelCurves):
         broadcasts to (T, J), inf where unbounded), then prune. True if the bound holds."""
         bound = self._bound(max_error_cm)
         while (self.errors_cm > bound).any():
-            if not self._round(self.errors_cm, bound, add_frames=True):
+            if not self._add_frames(self.errors_cm, bound):
                 return False
         self.prune(bound)
         for _ in range(SLIDE_PASSES):
@@ -147,8 +147,8 @@ class Reduction(ChannelCurves):
         """Keep frames of largest error until `n_frames` are kept (or no frame has any error)."""
         n_frames = min(int(n_frames), len(self.values))
         while len(self._kept) < n_frames:
-            if not self._round(self.errors_cm, self._bound(0.0), add_frames=True,
-                               limit=n_frames - len(self._kept), force=False):
+            if not self._add_frames(self.errors_cm, self._bound(0.0), limit=n_frames - len(self._kept),
+                                    key_kept=False):
                 break
 
     def prune(self, max_error_cm):
@@ -258,7 +258,7 @@ class Reduction(ChannelCurves):
         self.tolerance = channel_tolerances(self.values, self.sensitivity, tolerance_cm)
         self._rebuild()
         while (self.errors_cm > bound).any():
-            if not self._round(self.errors_cm, bound, add_frames=False):
+            if not self._add_keys(self.errors_cm, bound):
                 return False
         return True
 
@@ -267,14 +267,11 @@ class Reduction(ChannelCurves):
         moves the worst joint on the kept frames around each error above `max_error_cm` (the
         model's deviations do not tell which channel is played otherwise), or keep the frame
         where none can take a key. False if nothing could change."""
-        return self._round(errors_cm, self._bound(max_error_cm), add_frames=False, new_frames=True, share=0.0)
+        return self._add_keys(errors_cm, self._bound(max_error_cm), share=0.0, keep_unkeyable=True)
 
-    def _round(self, errors_cm, bound, add_frames, limit=None, force=True, new_frames=False, share=FORCE_SHARE):
-        """In each stretch between kept frames, the frame of largest error above the bound is
-        kept (`add_frames`, at most `limit`, the worst first) or gets keys on the kept frames
-        around it (else: then, with `new_frames`, kept where no channel can take a key); kept
-        frames above it get keys (`force`), channels of a joint until the others could add `share`
-        of the bound. False if nothing changed."""
+    def _stretch_worst(self, errors_cm, bound):
+        """(excess over the bound (T, J), the worst joint of each frame, the kept frames as a mask,
+        the frame of largest excess in each stretch between kept frames, worst first)."""
         excess = np.asarray(errors_cm, dtype=np.float64) - bound
         worst_joint = excess.argmax(axis=1)
         frame_excess = excess[np.arange(len(excess)), worst_joint]
@@ -286,16 +283,40 @@ class Reduction(ChannelCurves):
         first = np.ones(len(order), dtype=bool)
         first[1:] = stretch[order][1:] != stretch[order][:-1]
         worst = candidates[order][first]
-        worst = worst[np.argsort(-frame_excess[worst], kind="stable")][:limit]
-        changed = self._keep(worst) if add_frames else False
-        # keys change the curves around them: errors there are stale until the next round
-        for t in (() if add_frames else worst):
-            if not self._dirty[t]:
-                keyed = self._force(t, worst_joint[t], share * bound[t, worst_joint[t]])
-                changed |= keyed or (new_frames and self._keep([t]))
-        for f in np.flatnonzero(kept & (frame_excess > 0)) if force else ():
+        return excess, worst_joint, kept, worst[np.argsort(-frame_excess[worst], kind="stable")]
+
+    def _key_kept_frames(self, excess, worst_joint, kept, bound, share):
+        """Keys on the kept frames (`kept`, a mask) whose error exceeds the bound, channels of the
+        worst joint until the others could add `share` of the bound. True if any was added."""
+        changed = False
+        for f in np.flatnonzero(kept & (excess.max(axis=1) > 0)):
             if not self._dirty[f]:
                 changed |= self._force(f, worst_joint[f], share * bound[f, worst_joint[f]])
+        return changed
+
+    def _add_frames(self, errors_cm, bound, limit=None, key_kept=True):
+        """One round: in each stretch between kept frames, keep the frame of largest error above
+        the bound (at most `limit`, the worst first); with `key_kept`, key the kept frames above
+        it. False if nothing changed."""
+        excess, worst_joint, kept, worst = self._stretch_worst(errors_cm, bound)
+        changed = self._keep(worst[:limit])
+        if key_kept:
+            changed |= self._key_kept_frames(excess, worst_joint, kept, bound, FORCE_SHARE)
+        self._update_errors()
+        return changed
+
+    def _add_keys(self, errors_cm, bound, share=FORCE_SHARE, keep_unkeyable=False):
+        """One round: in each stretch between kept frames, key the kept frames around the frame of
+        largest error above the bound (with `keep_unkeyable`, keep that frame where no channel can
+        take a key), then the kept frames above it; channels of the worst joint until the others
+        could add `share` of the bound. False if nothing changed."""
+        excess, worst_joint, kept, worst = self._stretch_worst(errors_cm, bound)
+        changed = False
+        for t in worst:  # keys change the curves around them: errors there are stale until the next round
+            if not self._dirty[t]:
+                keyed = self._force(t, worst_joint[t], share * bound[t, worst_joint[t]])
+                changed |= keyed or (keep_unkeyable and self._keep([t]))
+        changed |= self._key_kept_frames(excess, worst_joint, kept, bound, share)
         self._update_errors()
         return changed
 

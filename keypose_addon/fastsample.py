@@ -1,7 +1,7 @@
 """The fast sampler: the action's F-curves evaluated for all frames at once and the armature's
 forward kinematics in numpy (core/fcurves.py, core/posefk.py), instead of `frame_set` per frame.
 
-It is exact only where Blender's evaluation is the action alone. `exact_reason` says what else
+It is exact only where Blender's evaluation is the action alone. `NotExact` says what else
 would move the bones (constraints, drivers, the NLA, F-curve modifiers, parenting to a bone ...);
 then the caller plays the scene frame by frame instead.
 
@@ -38,15 +38,6 @@ class NotExact(MotionError):
     def __init__(self, obj, reason):
         self.reason = reason
         super().__init__(f"{obj.name}: fast sampling is not exact here: {reason}")
-
-
-def exact_reason(obj, frame_start, frame_end):
-    """Why the fast sampler would not be exact for `obj` on these frames (None if it would be)."""
-    try:
-        armature_model(obj, frame_start, frame_end)
-    except NotExact as error:
-        return error.reason
-    return None
 
 
 def sample_fast(obj, frame_start, frame_end, times=None):

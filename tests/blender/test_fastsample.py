@@ -236,15 +236,16 @@ def assert_falls_back(kp, obj, reason):
     exact = kp.api.sample(obj, 1, 15, exact=True)
     assert np.array_equal(motion.positions, exact.positions)
     assert len(warnings) == 1 and "frame by frame" in warnings[0] and reason in warnings[0]
-    with pytest.raises(kp.api.fastsample.NotExact, match=re.escape(reason)):
+    with pytest.raises(kp.api.fastsample.NotExact, match=re.escape(reason)) as refused:
         kp.api.sample(obj, 1, 15, exact=False)
-    assert kp.api.fastsample.exact_reason(obj, 1, 15) in warnings[0]
+    assert refused.value.reason in warnings[0]
 
 
 def test_fast_by_default_and_no_warning_when_exact(bpy, kp, chain):
     warnings = []
     motion = kp.api.sample(chain, 1, 15, warnings=warnings)
-    assert warnings == [] and kp.api.fastsample.exact_reason(chain, 1, 15) is None
+    assert warnings == []
+    np.testing.assert_array_equal(kp.api.sample(chain, 1, 15, exact=False).positions, motion.positions)
     assert_agree(kp, chain, 1, 15)
     assert motion.n_frames == 15
 
