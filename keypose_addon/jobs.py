@@ -35,7 +35,7 @@ import bpy
 from bpy_extras.wm_utils.progress_report import ProgressReport
 
 from ..core import pool
-from ..core.detectors import DETECTORS, get_detector, param_help, params_by_name
+from ..core.detectors import DETECTORS, given_params, param_help, params_by_name
 from ..core.errors import KeyposeError, MotionFileError
 from ..core.io import read_rig
 from ..core.skeleton import BODY_POINTS
@@ -231,18 +231,10 @@ def armatures(args, imported):
     return found
 
 
-def method_params(args):
-    """The detector parameters given (--epsilon ...), checked against --method: one it does not
-    take, or a value out of its range, is an error before any work (the API's own check)."""
-    params = {name: getattr(args, name) for name in params_by_name() if getattr(args, name) is not None}
-    get_detector(args.method, **params)
-    return params
-
-
 def process(obj, args, progress, sections):
     """Detect (and mark, and reduce) on one armature; its report entry (and HTML section, if asked)."""
     start = time.perf_counter()
-    params = method_params(args)
+    params = given_params(args.method, lambda name: getattr(args, name))
     keyposes = api.detect(obj, args.method, args.frame_start, args.frame_end, body_map=_body_map(args.map),
                           progress=progress, **params)
     if args.markers or args.demo:
@@ -365,7 +357,7 @@ def in_workers(args, inputs, outputs, start):
 def run(args):
     """Every input, each in a fresh file; the report entries of them all (see the docstring)."""
     _body_map(args.map)  # a mistake in the arguments stops the job at once, not once per file
-    method_params(args)
+    given_params(args.method, lambda name: getattr(args, name))  # a bad parameter stops the job at once
     if args.jobs is not None and args.jobs < 1:
         raise KeyposeError(f"--jobs {args.jobs}: give 1 or more worker processes")
     if args.serve:

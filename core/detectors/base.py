@@ -183,9 +183,12 @@ def param_help(owners):
 
 
 def given_params(method, value_of):
-    """{name: value} of `method`'s parameters for which `value_of(name)` is not None (the rest
-    keep the method's defaults)."""
-    return {p.name: value for p in get_detector(method).params if (value := value_of(p.name)) is not None}
+    """{name: value} of every detector parameter for which `value_of(name)` is not None (the rest
+    keep the method's defaults), checked against `method`: a parameter it does not take, or a
+    value out of its range, is a ParameterError before any work."""
+    params = {name: value for name in params_by_name() if (value := value_of(name)) is not None}
+    get_detector(method, **params)
+    return params
 
 
 def get_detector(method, **params):

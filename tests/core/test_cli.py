@@ -40,6 +40,7 @@ def test_positions_to_npz(mocap, tmp_path, capsys):
     (["detect", "{tmp}/missing.bvh"], "missing.bvh: no such file"),
     (["detect", "{tmp}/bad.bvh"], "bad.bvh:1: not a BVH file"),
     (["detect", "{clip}", "--method", "energy", "--tau", "-1"], "tau = -1 is outside [0, 10]"),
+    (["detect", "{clip}", "--method", "uniform", "--tau", "0.1"], "method 'uniform' has no parameter tau"),
     (["positions", "{tmp}/take.fbx", "--out", "{tmp}/x.npz"], "unknown motion file type"),
 ])
 def test_bad_input_is_status_2_and_one_line(mocap, tmp_path, capsys, argv, words):
