@@ -32,7 +32,6 @@ import numpy as np
 from ..features import extremality, running_extremes
 from ..peaks import find_peaks, separate
 from ..skeleton import body_size
-from ..threads import thread_count, thread_map
 from .base import Detector, Param, register
 from .energy import DISTANCE_PAIRS, pair_distances
 
@@ -84,16 +83,14 @@ class SemanticDetector(Detector):
     def _detect(self, motion, mapping):
         v = self.values
         # one feature at a time: contiguous rows run several times faster, and an hour's
-        # temporaries stay a few features' size; a thread per CPU, summed in order
+        # temporaries stay one feature's size
         features = np.ascontiguousarray(whole_body_features(motion, mapping).T)
         weights = v["falloff"] ** np.arange(v["scales"])
         widths = [self.frames_of(v["epsilon"] * 2 ** k, motion.fps) for k in range(v["scales"])]
-        terms = [(w, width, feature) for w, width in zip(weights, widths) for feature in features]
-        curve, step = 0.0, thread_count()
-        for lo in range(0, len(terms), step):
-            for part in thread_map(lambda term: term[0] * extremality(term[2], term[1], strict=True),
-                                   terms[lo:lo + step]):
-                curve = curve + part
+        curve = 0.0
+        for w, width in zip(weights, widths):
+            for feature in features:
+                curve = curve + w * extremality(feature, width, strict=True)
         curve /= weights.sum() * len(features)
         peaks, prom = find_peaks(curve, min_height=STILL)
         context = self.frames_of(v["context"], motion.fps)

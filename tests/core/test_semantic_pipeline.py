@@ -45,10 +45,8 @@ def spec_curve(motion, epsilon, scales, falloff):
     return total.sum(axis=1) / (sum(falloff ** k for k in range(scales)) * features.shape[1])
 
 
-@pytest.mark.parametrize("threads", ["1", "3"])
 @pytest.mark.parametrize("scales, falloff", [(3, 0.5), (2, 1.0), (1, 0.0)])
-def test_the_curve_is_the_weighted_mean_extremality_over_scales_and_features(monkeypatch, threads, scales, falloff):
-    monkeypatch.setenv("KEYPOSE_THREADS", threads)
+def test_the_curve_is_the_weighted_mean_extremality_over_scales_and_features(scales, falloff):
     motion, _ = synth.keypose_motion(n_keyposes=3, seed=9, fps=30)
     kp = detect(motion, "semantic", epsilon=0.1, scales=scales, falloff=falloff)
     np.testing.assert_allclose(kp.curve, spec_curve(motion, 0.1, scales, falloff), rtol=1e-9, atol=1e-12)
