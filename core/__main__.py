@@ -33,8 +33,8 @@ def _add_input(p):
 
 
 def _add_pool(p):
-    p.add_argument("--jobs", type=_positive_int, help="worker processes for many files (default: one per CPU; "
-                   "1: one after another in this process)")
+    p.add_argument("--jobs", type=_positive_int, help="processes for many files, this one among them (default: "
+                   "one per CPU; 1: one after another in this process)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler, e.g. tcp://host:8786: each file "
                    "is one task on its workers")
 

@@ -2,30 +2,33 @@
 
 `run(task, items, jobs, scheduler)` calls `task(item)` for every item and returns, in the items'
 order, (value, None) or (None, the one-line error it raised): a bad file never stops the others.
-The CLI's tasks are picklable functions run in spawned worker processes (standard library only,
-the same on every platform). The batch job's task is `Servers`: a long-lived worker process per
-thread (a Blender) that answers one request line with one reply line (`serve` is its other end),
-so a worker starts once, not once a file. With a scheduler address each item is one Dask task
-(Dask is imported only then). Ctrl-C terminates the workers; the callers write their outputs
-only at the end, whole (`replacing`), so an interrupted run leaves no half-written file.
+With `jobs` N, this process and N - 1 workers take the items in turn from one queue (`_shared`),
+so this one works while they start. The CLI's tasks are picklable functions, run in spawned
+worker processes (`Spawned`: the standard library's way, the same on every platform). The batch
+job's task is `Servers`: a long-lived worker process (a Blender) that answers one request line
+with one reply line (`serve` is its other end), so a worker starts once, not once a file. With a
+scheduler address each item is one Dask task (Dask is imported only then). Ctrl-C terminates the
+workers; the callers write their outputs only at the end, whole (`replacing`), so an interrupted
+run leaves no half-written file.
 """
 
+import collections
 import contextlib
 import functools
 import json
 import multiprocessing
 import operator
 import os
+import queue
 import secrets
 import signal
 import subprocess
 import sys
 import threading
-import time
-from concurrent.futures import ThreadPoolExecutor, as_completed
 
 from .errors import KeyposeError
-from .threads import THREADS_VARIABLE, cpu_count
+from .progress import Progress
+from .threads import THREADS_VARIABLE, cpu_count, one_thread
 
 DASK_HINT = 'pip install "dask[distributed]"'
 MARKER = "\x1ekeypose-reply\x1e"  # starts a reply on a worker's stdout, among whatever else it prints
@@ -53,12 +56,14 @@ def run(task, items, jobs=None, scheduler=None, what="files", then=None, errors=
     elif jobs == 1 or len(items) < 2:
         source = ((i, _attempt(task, item)) for i, item in enumerate(items))
     elif isinstance(task, Servers):
-        source = _threads(task, items, jobs)
+        source = _servers(task, items, jobs)
     else:
         source = _processes(task, items, jobs)
     try:
-        with contextlib.closing(source):
+        with contextlib.closing(source), _remembering_ctrl_c() as interrupted:
             for index, outcome in source:
+                if interrupted():
+                    raise KeyboardInterrupt
                 if then and outcome[1] is None:
                     outcome = _attempt(functools.partial(then, items[index]), outcome[0])
                 results[index] = outcome
@@ -71,6 +76,28 @@ def run(task, items, jobs=None, scheduler=None, what="files", then=None, errors=
             task.close()
     progress.finish()
     return results
+
+
+@contextlib.contextmanager
+def _remembering_ctrl_c():
+    """`interrupted()`: whether Ctrl-C came meanwhile. It raises KeyboardInterrupt as ever, and a
+    task here that swallows it (Blender's operators turn it into their own error) still stops the
+    run once it returns."""
+    seen = []
+
+    def remember(signum, frame):
+        seen.append(signum)
+        signal.default_int_handler(signum, frame)
+
+    own = threading.current_thread() is threading.main_thread()
+    if own and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, remember)
+        try:
+            yield lambda: bool(seen)
+        finally:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+    else:  # another thread, or a handler that is not Python's own: left as it is
+        yield lambda: False
 
 
 def describe(error):
@@ -89,42 +116,101 @@ def _attempt(task, item):
         return None, describe(error)
 
 
-def _indexed(job):
-    task, index, item = job
-    return index, _attempt(task, item)
+def _shared(task, items, jobs, helper_outcome, stop):
+    """(index, outcome) of every item as it is done, by `jobs` processes: this one (`task` here)
+    and jobs - 1 workers, each fed by a thread of its own (`helper_outcome(item)` there). All take
+    the items in turn from one queue, so none waits while an item does, this one included, which
+    works from the start while the workers start. `stop(kill)` ends the workers."""
+    pending, done = collections.deque(enumerate(items)), queue.SimpleQueue()
 
+    def helper():
+        while True:
+            try:
+                index, item = pending.popleft()
+            except IndexError:
+                return
+            done.put((index, helper_outcome(item)))
 
-def _quiet_worker():
-    """A worker leaves Ctrl-C to its parent (which terminates it) and array work to one thread,
-    as the other workers keep the other CPUs busy."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    os.environ.setdefault(THREADS_VARIABLE, "1")
+    helpers = [threading.Thread(target=helper, name="keypose-worker", daemon=True) for _ in range(jobs - 1)]
+    finished = False
+    try:
+        with one_thread():  # for this process's array work, and inherited by the workers it starts
+            for thread in helpers:
+                thread.start()
+            for _ in items:
+                if done.empty() and pending:
+                    try:
+                        index, item = pending.popleft()
+                    except IndexError:  # a helper took the last one meanwhile
+                        yield done.get()
+                    else:
+                        yield index, _attempt(task, item)
+                else:
+                    yield done.get()
+        finished = True
+    finally:
+        pending.clear()
+        stop(kill=not finished)  # a helper waiting on its worker's reply gets its end of file
+        for thread in helpers:
+            thread.join()
 
 
 def _processes(task, items, jobs):
-    pool = multiprocessing.get_context("spawn").Pool(jobs, initializer=_quiet_worker)
-    finished = False
-    try:
-        yield from pool.imap_unordered(_indexed, [(task, i, item) for i, item in enumerate(items)])
-        finished = True
-    finally:
-        pool.close() if finished else pool.terminate()
-        pool.join()
+    workers = Spawned()
+    return _shared(task, items, jobs, functools.partial(workers.outcome, task), workers.close)
 
 
-def _threads(servers, items, jobs):
-    executor = ThreadPoolExecutor(jobs, thread_name_prefix="keypose-worker")
-    futures = {executor.submit(_attempt, servers, item): i for i, item in enumerate(items)}
-    try:
-        for future in as_completed(futures):
-            yield futures[future], future.result()
-    except BaseException:
-        for future in futures:
-            future.cancel()
-        servers.close(kill=True)  # the threads waiting on their worker's reply get its end of file
-        raise
-    finally:
-        executor.shutdown(wait=True)
+def _servers(servers, items, jobs):
+    return _shared(servers.here, items, jobs, functools.partial(_attempt, servers), servers.close)
+
+
+class Spawned:
+    """`spawned.outcome(task, item)`: `_attempt(task, item)` in this thread's spawned worker process
+    (started on first use; the standard library's way, the same on every platform). A worker that
+    dies is started afresh for the next item."""
+
+    def __init__(self):
+        self._local, self._lock, self._all = threading.local(), threading.Lock(), []
+
+    def outcome(self, task, item):
+        if getattr(self._local, "worker", None) is None:
+            context = multiprocessing.get_context("spawn")
+            self._local.connection, theirs = context.Pipe()
+            self._local.worker = context.Process(target=_answer, args=(theirs,), daemon=True)
+            self._local.worker.start()
+            theirs.close()
+            with self._lock:
+                self._all.append((self._local.worker, self._local.connection))
+        try:
+            self._local.connection.send((task, item))
+            return self._local.connection.recv()
+        except (EOFError, OSError):
+            worker, self._local.worker = self._local.worker, None
+            worker.join()
+            return None, f"the worker process stopped (status {worker.exitcode}) before it replied"
+
+    def close(self, kill=False):
+        """End every worker: at the end of its input (or at once, with `kill`)."""
+        with self._lock:
+            workers, self._all = self._all, []
+        for worker, connection in workers:
+            if kill:
+                worker.kill()
+            connection.close()
+        for worker, _connection in workers:
+            worker.join()
+
+
+def _answer(connection):
+    """A spawned worker: the outcome of every (task, item) its parent sends, until it closes the
+    pipe. Ctrl-C is the parent's to handle."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    while True:
+        try:
+            job = connection.recv()
+        except EOFError:
+            return
+        connection.send(_attempt(*job))
 
 
 def _import_dask():
@@ -191,11 +277,11 @@ def _ask_plugin(request):
 
 class Servers:
     """`servers(request)`: the reply of this thread's worker process, started on first use with
-    `argv` (None as its first item: this Python). A worker that dies is started afresh for the
-    next request."""
+    `argv` (None as its first item: this Python); `here(request)`, the same reply in this process,
+    which works beside its workers. A worker that dies is started afresh for the next request."""
 
-    def __init__(self, argv):
-        self.argv = list(argv)
+    def __init__(self, argv, here=None):
+        self.argv, self.here = list(argv), here
         self._local, self._lock, self._all = threading.local(), threading.Lock(), []
 
     def __getstate__(self):  # to a Dask worker: the command only
@@ -208,8 +294,9 @@ class Servers:
         worker = getattr(self._local, "worker", None)
         if worker is None:
             worker = self._start()
-        worker.stdin.write(json.dumps(request) + "\n")
-        worker.stdin.flush()
+        with contextlib.suppress(OSError):  # a worker that is gone: its end of file, below
+            worker.stdin.write(json.dumps(request) + "\n")
+            worker.stdin.flush()
         for line in worker.stdout:
             _, marker, reply = line.partition(MARKER)
             if marker:
@@ -266,50 +353,3 @@ def replacing(path, mode="w"):
         with contextlib.suppress(OSError):
             os.unlink(temporary)
         raise
-
-
-class Progress:
-    """Items done, failed and time left on one redrawn line (on a terminal, for several items),
-    errors above it, then a summary line (for several items)."""
-
-    WIDTH = 30
-
-    def __init__(self, total, what="files", stream=None, errors=True):
-        self.total, self.what, self.done, self.failed, self.errors = total, what, 0, 0, errors
-        self.stream = stream or sys.stderr
-        self.live = self.stream.isatty() and total > 1
-        self.start = time.monotonic()
-
-    def step(self, error=None):
-        self.done += 1
-        self.failed += error is not None
-        if error is not None and self.errors:
-            self._clear()
-            self.stream.write(f"error: {error}\n")
-        if self.live:
-            self.stream.write("\r" + self.bar())
-        self.stream.flush()
-
-    def _clear(self):
-        if self.live:
-            self.stream.write("\r" + " " * len(self.bar()) + "\r")
-
-    def bar(self):
-        filled = self.WIDTH * self.done // max(self.total, 1)
-        elapsed = time.monotonic() - self.start
-        left = elapsed / self.done * (self.total - self.done) if self.done else 0.0
-        return (f"[{'#' * filled}{'.' * (self.WIDTH - filled)}] {self.done}/{self.total} {self.what}, "
-                f"{self.failed} failed, {_clock(left)} left ")
-
-    def finish(self):
-        if self.total < 2:
-            return
-        self._clear()
-        self.stream.write(f"keypose: {self.done} {self.what} in {_clock(time.monotonic() - self.start)}: "
-                          f"{self.done - self.failed} done, {self.failed} failed\n")
-        self.stream.flush()
-
-
-def _clock(seconds):
-    minutes, seconds = divmod(int(round(seconds)), 60)
-    return f"{minutes // 60}:{minutes % 60:02d}:{seconds:02d}" if minutes >= 60 else f"{minutes}:{seconds:02d}"

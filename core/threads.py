@@ -35,6 +35,20 @@ def thread_count():
     return int(given)
 
 
+@contextlib.contextmanager
+def one_thread():
+    """Array work in one thread meanwhile, unless KEYPOSE_THREADS says otherwise (this process is
+    one of several busy workers; the processes it starts inherit the setting)."""
+    if THREADS_VARIABLE in os.environ:
+        yield
+        return
+    os.environ[THREADS_VARIABLE] = "1"
+    try:
+        yield
+    finally:
+        os.environ.pop(THREADS_VARIABLE, None)
+
+
 def thread_map(task, items):
     """[task(item) for item in items], in `thread_count()` threads (here, with one item or one
     thread). The first exception a task raises is raised here, once the tasks started have

@@ -17,10 +17,11 @@ object) and error, and a line on stderr; at the end the job exits with status 2 
 failed (as the core's command line does for an error), else 0. A mistake in the arguments
 stops it at once, with status 2.
 
-With several inputs, --jobs N worker processes (default: one per CPU) take them in turn, or each
-is a task on the Dask cluster at --scheduler: Blender processes (`blender -b` under Blender, this
-Python with `bpy` else) that serve one input at a time (`serve_input`), in the same fresh file;
-the report is the same as one after another (--jobs 1, in this process).
+With several inputs, --jobs N processes (default: one per CPU) take them in turn: this one and
+N - 1 workers, or each input is a task on the Dask cluster at --scheduler. A worker is a Blender
+process (`blender -b` under Blender, this Python with `bpy` else) that serves one input at a time
+(`serve_input`, which this process runs too), in the same fresh file; the report is the same as
+one after another (--jobs 1, in this process).
 """
 
 import argparse
@@ -86,8 +87,8 @@ def parser():
                                           "stick figures, and its numbers")
     ap.add_argument("--demo", action="store_true",
                     help="no input: a synthetic performer with 8 key poses, marked and reduced")
-    ap.add_argument("--jobs", type=int, help="worker processes for several inputs (default: one per CPU; 1: one "
-                                             "after another in this process)")
+    ap.add_argument("--jobs", type=int, help="processes for several inputs, this one among them (default: one "
+                                             "per CPU; 1: one after another in this process)")
     ap.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler, e.g. tcp://host:8786: each input "
                                                            "is one task on its workers (which need bpy)")
     ap.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)  # a worker: see serve_input
@@ -345,8 +346,8 @@ def in_workers(args, inputs, outputs, start):
     under_blender = bool(bpy.app.binary_path) and not args.scheduler  # a cluster's workers run their Python
     head = [bpy.app.binary_path, "-b", "--python-exit-code", "1", "--python"] if under_blender else [None]
     try:
-        return pool.run(pool.Servers(head + [script, "--", "--serve"]), requests, args.jobs, args.scheduler,
-                        errors=False, failed=_failure)
+        servers = pool.Servers(head + [script, "--", "--serve"], here=serve_input)
+        return pool.run(servers, requests, args.jobs, args.scheduler, errors=False, failed=_failure)
     except KeyboardInterrupt:
         for save_as in outputs:  # what Blender saves through (FILE.blend@) when a worker stopped mid-save
             if save_as and os.path.exists(save_as + "@"):

@@ -13,6 +13,7 @@ import pytest
 
 from core import pool
 from core.__main__ import main
+from core.progress import Progress
 
 REPO = Path(__file__).resolve().parents[2]
 BAD = "HIERARCH\nROOT x\n"
@@ -170,7 +171,7 @@ def test_progress_bar_counts_files_failures_and_time_left():
             pass
 
     screen = Terminal()
-    progress = pool.Progress(4, stream=screen)
+    progress = Progress(4, stream=screen)
     progress.step()
     progress.step("a.bvh: broken")
     assert screen.text.endswith("\r[###############...............] 2/4 files, 1 failed, 0:00 left ")

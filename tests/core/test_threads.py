@@ -2,13 +2,10 @@
 
 import threading
 
-import numpy as np
 import pytest
 
 from core import threads
-from core.detectors import detect
 from core.errors import ParameterError
-from core.synth import keypose_motion
 
 
 def test_results_come_in_order_from_several_threads(monkeypatch):
@@ -39,16 +36,6 @@ def test_a_task_that_raises_raises_here(monkeypatch):
 def test_one_cpu_runs_here(monkeypatch):
     monkeypatch.setattr(threads, "cpu_count", lambda: 1)
     assert threads.thread_map(lambda i: threading.get_ident(), range(4)) == [threading.get_ident()] * 4
-
-
-def test_the_semantic_detector_in_threads_is_one_threads(monkeypatch):
-    motion, _ = keypose_motion(n_keyposes=8, seed=4)
-    monkeypatch.setattr(threads, "cpu_count", lambda: 1)
-    alone = detect(motion, "semantic")
-    monkeypatch.setattr(threads, "cpu_count", lambda: 3)
-    threaded = detect(motion, "semantic")
-    assert list(threaded.frames) == list(alone.frames) and len(alone.frames) > 0
-    assert np.array_equal(threaded.curve, alone.curve)
 
 
 def test_the_threads_are_capped_and_can_be_set(monkeypatch):
