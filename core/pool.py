@@ -239,13 +239,12 @@ def _dask(task, items, scheduler):
             client.register_plugin(_servers_plugin(distributed, task), name=PLUGIN)
         packed = cloudpickle.dumps(functools.partial(_attempt, _ask_plugin if plugin else task))
         function = client.submit(cloudpickle.loads, packed, pure=False)
-        futures = [client.submit(operator.call, function, item, pure=False) for item in items]
+        futures = client.map(operator.call, [function] * len(items), items, pure=False)
         index = {future.key: i for i, future in enumerate(futures)}
-        for future in distributed.as_completed(futures):
-            try:
-                yield index[future.key], future.result()
-            except Exception as error:  # e.g. a worker where Keypose's `core` is not importable
-                yield index[future.key], (None, describe(error))
+        for future, outcome in distributed.as_completed(futures, with_results=True, raise_errors=False):
+            if future.status == "error":  # e.g. a worker where Keypose's `core` is not importable
+                outcome = None, describe(future.exception())
+            yield index[future.key], outcome
     except BaseException:
         client.cancel(futures)
         raise

@@ -103,6 +103,22 @@ def test_a_dask_cluster_gives_what_one_after_another_gives(clips, cluster, capsy
     assert f"error: {clips[2]}:1: not a BVH file" in spread.err and "4 done, 1 failed" in spread.err
 
 
+class LoadsNowhere:
+    """A task that no worker can load (as where Keypose is not installed)."""
+
+    def __reduce__(self):
+        return _cannot_load, ()
+
+
+def _cannot_load():
+    raise ImportError("no module named 'keypose' here")
+
+
+def test_a_task_the_workers_cannot_load_is_each_items_error(cluster):
+    results = pool.run(LoadsNowhere(), ["a", "b", "c"], scheduler=cluster, errors=False)
+    assert results == [(None, "ImportError: no module named 'keypose' here")] * 3
+
+
 def test_without_dask_the_scheduler_says_how_to_install_it(clips, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "distributed", None)  # as if it were not installed
     assert main(["detect", *clips, "--scheduler", "tcp://127.0.0.1:1"]) == 2
