@@ -1,8 +1,9 @@
 """A mocap library on every core, and on a Dask cluster: HDM05's takes (read in place) through
-`python -m core detect` and the batch job, one after another (--jobs 1) against two worker
-processes (--jobs 2) and a two-worker Dask LocalCluster on the loopback address (--scheduler).
+`python -m core detect` and the batch job, one after another (--jobs 1) against two processes
+(--jobs 2: the command's own and a worker) and a two-worker Dask LocalCluster on the loopback
+address (--scheduler).
 
-    <bpy venv>/bin/python bench/bench_library.py [--clips 127] [--batch-clips 40] [--rounds 2]
+    <bpy venv>/bin/python bench/bench_library.py [--clips 127] [--batch-clips 40] [--rounds 3]
 
 Run with a Python that has the `bpy` module and dask[distributed]. Each command is run as a user
 runs it, a fresh process timed from start to end (worker start-up included), the three ways side
@@ -57,7 +58,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--clips", type=int, help="takes for python -m core detect (default: all, 127)")
     ap.add_argument("--batch-clips", type=int, default=40, help="takes for the batch job")
-    ap.add_argument("--rounds", type=int, default=2, help="rounds of the three ways (the best counts)")
+    ap.add_argument("--rounds", type=int, default=3, help="rounds of the three ways (the best counts)")
     args = ap.parse_args()
     import distributed
 
@@ -79,7 +80,7 @@ def main():
         for round_ in range(args.rounds):
             for name, (command, _n) in rows.items():
                 outputs = set()
-                for way, extra in ways.items():
+                for way, extra in list(ways.items())[::1 if round_ % 2 == 0 else -1]:  # order alternated
                     seconds, cpu, out = timed(command + extra)
                     outputs.add(out)
                     if seconds < best.get((name, way), (float("inf"),))[0]:
