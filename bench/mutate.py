@@ -66,6 +66,7 @@ def config(module, tests):
     """The repository's pyproject.toml plus a [tool.mutmut] section for this one module."""
     return (REPO / "pyproject.toml").read_text() + "\n[tool.mutmut]\n" + "\n".join([
         'source_paths = ["core"]',
+        'also_copy = ["bench"]',
         f"only_mutate = {json.dumps([module])}",
         f"pytest_add_cli_args_test_selection = {json.dumps(tests)}",
         "use_git_change_detection = false",
@@ -79,6 +80,7 @@ def run_module(module, workers, python):
     work.mkdir(parents=True)
     shutil.copytree(REPO / "core", work / "core", ignore=shutil.ignore_patterns("__pycache__"))
     shutil.copytree(REPO / "tests" / "core", work / "tests" / "core", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(REPO / "bench", work / "bench", ignore=shutil.ignore_patterns("__pycache__"))  # reference oracles
     tests = test_files(MODULES[module])
     (work / "pyproject.toml").write_text(config(module, tests))
     env = dict(os.environ, KEYPOSE_THREADS="1")  # the tests read the small clips of tests/data
