@@ -78,7 +78,8 @@ def run_module(module, workers, python):
     shutil.rmtree(work, ignore_errors=True)
     work.mkdir(parents=True)
     shutil.copytree(REPO / "core", work / "core", ignore=shutil.ignore_patterns("__pycache__"))
-    shutil.copytree(REPO / "tests" / "core", work / "tests" / "core", ignore=shutil.ignore_patterns("__pycache__"))
+    for part in ("core", "data"):  # the core tests read the clips of tests/data
+        shutil.copytree(REPO / "tests" / part, work / "tests" / part, ignore=shutil.ignore_patterns("__pycache__"))
     tests = test_files(MODULES[module])
     (work / "pyproject.toml").write_text(config(module, tests))
     env = dict(os.environ, KEYPOSE_THREADS="1")  # the tests read the small clips of tests/data
