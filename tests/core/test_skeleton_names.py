@@ -9,6 +9,12 @@ import pytest
 from core.skeleton import map_body_points, map_by_names, parse_bone_name
 
 
+@pytest.fixture(autouse=True)
+def fresh_names():
+    """Each test reads its names afresh, not from the cache of earlier tests' results."""
+    parse_bone_name.cache_clear()
+
+
 @pytest.mark.parametrize("name, expected", [
     ("mixamorig:LeftForeArm", ("l", "forearm")),  # a namespace goes
     ("Armature|RightUpLeg", ("r", "upleg")),  # so does an FBX path

@@ -1,0 +1,168 @@
+"""`structure.find_body` from the skeleton's shape alone: no name helps.
+
+The synthetic performer is renamed into every convention of test_rigs.py (its twist, IK,
+finger, face and root bones, T- and A-pose rest first) and then stripped to `B0`, `B1` ...:
+the truth is each role's joint by construction. Sides come out as 'a' and 'b'; which is the
+left is `structure_names`' business, but one side must hold one arm and one leg.
+"""
+
+import numpy as np
+import pytest
+
+from core.errors import MappingError
+from core.structure import Skeleton, find_body
+from core.synth import keypose_motion
+from tests.core.test_rigs import CONVENTIONS, SYNTH, build, same_track
+
+SHAPE_FRAMES = 16
+
+
+@pytest.fixture(scope="module")
+def performer():
+    return keypose_motion(seed=2, n_keyposes=3)[0]
+
+
+def shape_of(motion):
+    """The frames `map_motion` reads the shape from."""
+    return motion.positions[np.unique(np.linspace(0, motion.n_frames - 1, SHAPE_FRAMES).astype(int))]
+
+
+def below(motion, joint, ancestor):
+    while joint >= 0:
+        joint = motion.parents[joint]
+        if joint == ancestor:
+            return True
+    return False
+
+
+def check_body(motion, truth, positions=None):
+    """find_body on bare names: every limb point on its role's joint, side a one body side."""
+    names = [f"B{j}" for j in range(motion.n_joints)]
+    body, _, up = find_body(names, motion.parents, shape_of(motion) if positions is None else positions)
+    a = "l" if same_track(motion, body["hip_a"], truth["hip_l"]) else "r"
+    side = {"a": a, "b": "r" if a == "l" else "l"}
+    found = {}
+    for point, j in body.items():
+        kind, _, s = point.partition("_")
+        found[f"{kind}_{side[s]}" if s else point] = j
+    for point, j in truth.items():
+        assert point in found, f"{motion.source}: no {point}"
+        got = found[point]
+        # the shape cannot tell a head from a head-top end or a jaw on it: the names do
+        ok = same_track(motion, got, j) or point == "head" and below(motion, got, j)
+        assert ok, f"{motion.source}: {point} on {motion.names[got]!r}, not {motion.names[j]!r}"
+    assert set(found) - set(truth) <= {"spine", "chest"}
+    trunk = [found["pelvis"]]
+    while trunk[-1] != found["chest"]:
+        trunk.append(next(c for c in range(motion.n_joints) if motion.parents[c] == trunk[-1]
+                          and (c == found["chest"] or below(motion, found["chest"], c))))
+    assert found["spine"] in trunk[1:], f"{motion.source}: the spine is not between pelvis and chest"
+    assert below(motion, found["neck"] if "neck" in found else found["head"], found["chest"])
+    return body, up
+
+
+@pytest.mark.parametrize("rest", ["T", "A"])
+@pytest.mark.parametrize("convention", sorted(CONVENTIONS))
+def test_the_shape_alone_puts_every_point_on_its_joint(performer, convention, rest):
+    check_body(*build(performer, SYNTH, convention, rest))
+
+
+def test_a_rest_pose_alone_is_enough(performer):
+    motion, truth = build(performer, SYNTH, "unreal", "T")
+    check_body(motion, truth, motion.positions[0])  # (J, 3): one pose
+
+
+def test_up_is_from_the_pelvis_to_the_chest_in_any_unit_or_axis(performer):
+    motion, truth = build(performer, SYNTH, "mixamo", "A")
+    turn = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])  # Z up to Y up
+    _, up = check_body(motion, truth, 100 * shape_of(motion) @ turn.T)
+    assert up == pytest.approx(turn @ (0, 0, 1), abs=0.1)
+
+
+def test_an_arm_with_no_elbow_is_no_humanoid(performer):
+    motion, truth = build(performer, SYNTH, "anonymous", "T")
+    names = [f"B{j}" for j in range(motion.n_joints)]
+    parents = list(motion.parents)
+    pos = shape_of(motion)
+    for side in ("l", "r"):  # the hand hangs from the shoulder, the elbow joint goes
+        pos[:, truth[f"elbow_{side}"]] = pos[:, truth[f"shoulder_{side}"]]
+    with pytest.raises(MappingError, match=r"not a humanoid: the arm from 'B\d+' has fewer than three joints"):
+        find_body(names, parents, pos)
+
+
+@pytest.mark.parametrize("n", [0, 4])
+def test_fewer_than_five_bones_are_no_body(n):
+    with pytest.raises(MappingError, match=f"not a humanoid: {n} bones, no body to map"):
+        find_body([f"B{j}" for j in range(n)], [-1] + list(range(n - 1)) if n else [],
+                  np.arange(3 * n, dtype=float).reshape(n, 3))
+
+
+def test_a_rig_of_coincident_joints_is_no_body():
+    with pytest.raises(MappingError, match="not a humanoid: 6 bones, no body to map"):
+        find_body([f"B{j}" for j in range(6)], [-1, 0, 1, 2, 3, 4], np.ones((6, 3)))
+
+
+def test_a_quadruped_is_described_by_its_chains():
+    # a spine along -y with a neck and head, a tail along +y; two legs down from each end
+    pts = [(0, 0, 1), (0, -0.5, 1), (0, -1, 1), (0, -1.3, 1.4), (0, -1.5, 1.5), (0, 0.5, 1), (0, 0.9, 1)]
+    parents = [-1, 0, 1, 2, 3, 0, 5]
+    for top, x in ((0, 0.2), (0, -0.2), (2, 0.2), (2, -0.2)):
+        base, y = len(pts), pts[top][1]
+        pts += [(x, y, 0.9), (x, y - 0.1, 0.5), (x, y, 0.1), (x, y - 0.1, 0)]
+        parents += [top, base, base + 1, base + 2]
+    names = ["hips"] + [f"B{j}" for j in range(1, len(pts))]
+    with pytest.raises(MappingError) as error:
+        find_body(names, parents, np.array(pts, dtype=float))
+    # from the hips: the spine (its longest path ends in a front foot), two hind legs down, the tail level
+    assert str(error.value) == ("not a humanoid: 4 limb chains leave its biggest fork 'hips', 3 below it "
+                                "and 1 above; a humanoid has two legs below a pelvis and two arms and a "
+                                "head above it")
+
+
+def test_bone_lengths_reach_and_longest_chains():
+    # root at the origin; a 1 above it, b 2 above a; c 1 beside the root; d a second root
+    pos = np.array([[(0, 0, 0), (0, 0, 1), (0, 0, 3), (1, 0, 0), (5, 0, 0)],
+                    [(0, 0, 0), (0, 0, 1), (0, 0, 3), (1, 0, 0), (5, 0, 0)],
+                    [(0, 0, 0), (0, 0, 5), (0, 0, 7), (1, 0, 0), (5, 0, 0)]], dtype=float)
+    sk = Skeleton("root a b c d".split(), [-1, 0, 1, 0, -1], pos)
+    assert sk.bone.tolist() == [0, 1, 2, 1, 0]  # the median over frames; a root has no bone
+    assert sk.reach.tolist() == [3, 2, 0, 0, 0] and sk.size == 3
+    assert [sk.branch(j) for j in range(5)] == [3, 3, 2, 1, 0]
+    assert sk.path(0) == [0, 1, 2] and sk.path(3) == [3]
+    assert sk.dist(0, 2) == 3  # in the first frame, the reference pose
+    assert sk.children == [[1, 3], [2], [], [], []]
+
+
+def test_a_longer_later_child_leads_the_chain():
+    pos = np.array([(0, 0, 0), (1, 0, 0), (0, 2, 0), (0, 0, 1.5)], dtype=float)
+    sk = Skeleton("r a b c".split(), [-1, 0, 0, 0], pos)
+    assert sk.path(0) == [0, 2] and sk.size == 2
+
+
+def test_bends_are_the_largest_angle_and_its_range_over_frames():
+    def frame(deg):
+        t = np.radians(deg)
+        return [(0, 0, 0), (0, 0, 0.1), (0, 0.05 * np.sin(t), 0.1 + 0.05 * np.cos(t))]
+    sk = Skeleton("a b c".split(), [-1, 0, 1], np.array([frame(30), frame(90), frame(50)]))
+    assert sk.bend(0, 1, 2) == pytest.approx(90)
+    assert sk.bend_range(0, 1, 2) == pytest.approx(60)
+    straight = Skeleton("a b c".split(), [-1, 0, 1], np.array([frame(0), frame(180)]))
+    assert straight.bend(0, 1, 2) == pytest.approx(180) and straight.bend_range(0, 1, 2) == pytest.approx(180)
+
+
+def test_helper_bones_are_told_by_their_names():
+    names = ["upperarm_twist_01_l", "IK-hand", "ORG-spine", "thigh.L.roll", "hand_l", "Twister", "Shipment"]
+    sk = Skeleton(names, [-1] * len(names), np.zeros((len(names), 3)))
+    assert sk.helper == [True, True, True, True, False, False, False]
+
+
+def test_branches_are_the_long_children_looking_through_a_fork_on_the_joint():
+    # j has: a finger (short), a long arm, and a zero-length bone that forks into two legs
+    pts = {"j": (0, 0, 1), "finger": (0.02, 0, 1), "arm1": (0.5, 0, 1), "arm2": (1, 0, 1),
+           "fork": (0, 0, 1), "leg1": (0.1, 0, 0.5), "leg1b": (0.1, 0, 0), "leg2": (-0.1, 0, 0.4),
+           "leg2b": (-0.1, 0, 0)}
+    parents = {"j": None, "finger": "j", "arm1": "j", "arm2": "arm1", "fork": "j", "leg1": "fork",
+               "leg1b": "leg1", "leg2": "fork", "leg2b": "leg2"}
+    names = list(pts)
+    sk = Skeleton(names, [names.index(parents[n]) if parents[n] else -1 for n in names], list(pts.values()))
+    assert [names[c] for c in sk.branches(0)] == ["leg1", "leg2", "arm1"]  # longest first
