@@ -37,7 +37,12 @@ def original(motion, found):
 def test_names_alone_decide_every_point_without_positions(performer):
     found = map_rig(performer.names, performer.parents)
     assert found.points == TRUTH
-    assert set(found.evidence.values()) == {"name"} and not found.warnings
+    assert set(found.evidence.values()) == {"name"} and found.warnings == []
+
+
+def test_a_motion_with_no_frames_maps_by_its_names(performer):
+    found = map_motion(performer.frames(0, 0))
+    assert found.points == TRUTH and set(found.evidence.values()) == {"name"} and found.warnings == []
 
 
 def test_name_and_shape_agreeing_say_both(performer):
@@ -68,14 +73,14 @@ def test_a_bad_sampled_frame_leaves_the_mapping_to_the_names(performer):
         found = map_motion(Motion(positions, performer.names, performer.parents, performer.fps))
         assert found.points == TRUTH
         assert set(found.evidence.values()) == {"name"}, frame
+        assert found.warnings == [], frame  # no shape was tried: the detector names the bad frame
 
 
 def test_the_shape_is_read_from_frames_spread_over_the_take(performer):
-    # 16 frames from first to last: a bad frame between two of them is not read
+    # 16 frames from first to last: bad frames between two of them are not read
     samples = np.linspace(0, performer.n_frames - 1, 16).astype(int)
-    between = (samples[3] + samples[4]) // 2
     positions = performer.positions.copy()
-    positions[between, 3] = np.nan
+    positions[samples[3] + 1:samples[4], 3] = np.nan
     found = map_motion(Motion(positions, performer.names, performer.parents, performer.fps))
     assert found.evidence["knee_l"] == "both"
 
@@ -90,7 +95,8 @@ def test_overrides_win_with_or_without_positions(performer):
 
 
 def test_an_override_of_an_unknown_point_or_bone_is_refused(performer):
-    with pytest.raises(MappingError, match="unknown body point 'kneecap'") as error:
+    with pytest.raises(MappingError, match="unknown body point 'kneecap'; body points are pelvis, spine, "
+                       "chest, neck, head, shoulder_l,") as error:
         map_rig(performer.names, performer.parents, overrides={"kneecap": "LeftKnee"})
     assert error.value.missing == ("kneecap",)
     with pytest.raises(MappingError, match="body point knee_l: the rig has no bone named 'Knee'") as error:

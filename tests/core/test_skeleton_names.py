@@ -79,6 +79,12 @@ def test_a_fixed_point_is_kept_and_its_bone_not_reused():
     assert found["foot_l"] == 3  # below the fixed hip
 
 
+def test_a_bone_taken_by_one_point_leaves_the_next_synonym_to_the_next_point():
+    # Spine2 is the spine's last synonym and an early one of the chest's: the chest takes Spine3
+    names, parents = ["Hips", "Spine2", "Spine3", "Neck", "Head"], [-1, 0, 1, 2, 3]
+    assert map_by_names(names, parents) == {"pelvis": 0, "spine": 1, "chest": 2, "neck": 3, "head": 4}
+
+
 def test_among_equal_names_the_bone_nearest_the_root_wins():
     # two pelvis bones: the one listed first hangs from a prop root, the other is a root itself
     names, parents = ["prop", "hips_helper", "hips"], [-1, 0, -1]
