@@ -21,7 +21,7 @@ def turn(axis, deg):
 
 
 def humanoid(frames=12, collar=0.0, hipjoint=False, twist=None, hand_end=True, fingers=0, wrist_bend=0.0,
-             head_top=True, knee_bend=70.0, elbow_bend=80.0):
+             head_top=True, knee_bend=70.0, elbow_bend=80.0, spine=True, face=False, trunk_stub=False):
     """(names, parents, positions (F, J, 3), role of each joint) of a stick humanoid."""
     joints = []  # (role, parent role, rest position)
 
@@ -38,12 +38,23 @@ def humanoid(frames=12, collar=0.0, hipjoint=False, twist=None, hand_end=True, f
         add(f"knee_{s}", f"hip_{s}", (0.1 * x, 0, 0.52))
         add(f"foot_{s}", f"knee_{s}", (0.1 * x, 0, 0.1))
         add(f"toe_{s}", f"foot_{s}", (0.1 * x, -0.12, 0.02))
-    add("spine", "pelvis", (0, 0, 1.15))
-    add("chest", "spine", (0, 0, 1.35))
+    below_chest = "pelvis"
+    if trunk_stub:  # a zero-length bone on the pelvis, up the trunk
+        add("stub", "pelvis", (0, 0, 1.0))
+        below_chest = "stub"
+    if spine:
+        add("spine", below_chest, (0, 0, 1.15))
+        below_chest = "spine"
+    add("chest", below_chest, (0, 0, 1.35))
     add("neck", "chest", (0, 0, 1.5))
     add("head", "neck", (0, 0, 1.6))
     if head_top:
         add("headtop", "head", (0, 0, 1.8))
+    if face:
+        for s, x in (("l", 1), ("r", -1)):
+            add(f"eye_{s}", "head", (0.03 * x, -0.08, 1.66))
+        add("jaw", "head", (0, -0.03, 1.58))
+        add("jawtip", "jaw", (0, -0.08, 1.53))
     for s, x in (("l", 1), ("r", -1)):
         top = "chest"
         if collar:
@@ -195,3 +206,15 @@ def test_legs_of_different_lengths_are_no_pair():
         pos[:, j] = hip + (pos[:, j] - hip) * 1.4
     with pytest.raises(MappingError, match="not a humanoid"):
         find_body(names, parents, pos)
+
+
+def test_the_head_is_where_the_face_bones_fork():
+    names, parents, pos, roles = humanoid(face=True)
+    assert check(names, parents, pos, roles)["head"] == "head"
+
+
+def test_the_spine_is_the_first_trunk_joint_off_the_pelvis():
+    assert check(*humanoid(trunk_stub=True))["spine"] == "spine"
+    names, parents, pos, roles = humanoid(spine=False)  # pelvis straight to chest
+    body, _, _ = find_body(names, parents, pos)
+    assert roles[body["spine"]] == roles[body["chest"]] == "chest"

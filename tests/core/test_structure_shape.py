@@ -102,8 +102,9 @@ def test_a_rig_of_coincident_joints_is_no_body():
         find_body([f"B{j}" for j in range(6)], [-1, 0, 1, 2, 3, 4], np.ones((6, 3)))
 
 
-def test_a_quadruped_is_described_by_its_chains():
-    # a spine along -y with a neck and head, a tail along +y; two legs down from each end
+def quadruped(prop=False):
+    """(names, parents, points) of a spine along -y with a neck and head, a tail along +y and two
+    legs down from each end of the spine; with `prop`, a stick of three joints listed first."""
     pts = [(0, 0, 1), (0, -0.5, 1), (0, -1, 1), (0, -1.3, 1.4), (0, -1.5, 1.5), (0, 0.5, 1), (0, 0.9, 1)]
     parents = [-1, 0, 1, 2, 3, 0, 5]
     for top, x in ((0, 0.2), (0, -0.2), (2, 0.2), (2, -0.2)):
@@ -111,8 +112,19 @@ def test_a_quadruped_is_described_by_its_chains():
         pts += [(x, y, 0.9), (x, y - 0.1, 0.5), (x, y, 0.1), (x, y - 0.1, 0)]
         parents += [top, base, base + 1, base + 2]
     names = ["hips"] + [f"B{j}" for j in range(1, len(pts))]
+    if prop:
+        names = ["prop", "prop1", "prop2"] + names
+        parents = [-1, 0, 1] + [p + 3 if p >= 0 else -1 for p in parents]
+        pts = [(2, 0, 0), (2, 0, 0.1), (2, 0, 0.2)] + pts
+    return names, parents, np.array(pts, dtype=float)
+
+
+@pytest.mark.parametrize("scale", [1.0, 0.1, 100.0])
+@pytest.mark.parametrize("prop", [False, True])
+def test_a_quadruped_is_described_by_its_chains(scale, prop):
+    names, parents, pts = quadruped(prop)
     with pytest.raises(MappingError) as error:
-        find_body(names, parents, np.array(pts, dtype=float))
+        find_body(names, parents, scale * pts)
     # from the hips: the spine (its longest path ends in a front foot), two hind legs down, the tail level
     assert str(error.value) == ("not a humanoid: 4 limb chains leave its biggest fork 'hips', 3 below it "
                                 "and 1 above; a humanoid has two legs below a pelvis and two arms and a "
@@ -150,6 +162,15 @@ def test_bends_are_the_largest_angle_and_its_range_over_frames():
     assert straight.bend(0, 1, 2) == pytest.approx(180) and straight.bend_range(0, 1, 2) == pytest.approx(180)
 
 
+def test_a_bone_folded_back_bends_180_degrees_not_nan():
+    # a and b off the origin, c half way back from b to a (its cosine rounds just below -1)
+    a, b = np.array([0.1, 0.2, 0.3]), np.array([0.77, 0.12, 0.35])
+    sk = Skeleton("a b c".split(), [-1, 0, 1], [a, b, b - 0.5 * (b - a)])
+    assert sk.bend(0, 1, 2) == pytest.approx(180)
+    moved = Skeleton("a b c".split(), [-1, 0, 1], [[a, b, b + (b - a)], [a, b, b - 0.5 * (b - a)]])
+    assert moved.bend(0, 1, 2) == pytest.approx(180) and moved.bend_range(0, 1, 2) == pytest.approx(180)
+
+
 def test_helper_bones_are_told_by_their_names():
     names = ["upperarm_twist_01_l", "IK-hand", "ORG-spine", "thigh.L.roll", "hand_l", "Twister", "Shipment"]
     sk = Skeleton(names, [-1] * len(names), np.zeros((len(names), 3)))
@@ -166,3 +187,17 @@ def test_branches_are_the_long_children_looking_through_a_fork_on_the_joint():
     names = list(pts)
     sk = Skeleton(names, [names.index(parents[n]) if parents[n] else -1 for n in names], list(pts.values()))
     assert [names[c] for c in sk.branches(0)] == ["leg1", "leg2", "arm1"]  # longest first
+
+
+def test_of_two_identical_hierarchies_the_deforming_one_is_taken(performer):
+    # Rigify carries DEF- and ORG- copies of every bone, on the same tracks: take the DEF- bones
+    motion, _ = build(performer, SYNTH, "rigify", "T")
+    body, _, _ = find_body(motion.names, motion.parents, shape_of(motion))
+    assert all(motion.names[j].startswith("DEF-") for j in body.values()), body
+
+
+def test_five_bones_are_described_not_refused_for_their_number():
+    pts = np.array([(0, 0, 1), (0, 0, 1.5), (0.3, 0, 1.2), (-0.3, 0, 1.2), (0, 0, 0.3)], dtype=float)
+    with pytest.raises(MappingError, match="not a humanoid: 4 limb chains leave its biggest fork 'B0', "
+                       "1 below it and 3 above"):
+        find_body([f"B{j}" for j in range(5)], [-1, 0, 0, 0, 0], pts)
