@@ -21,7 +21,8 @@ def turn(axis, deg):
 
 
 def humanoid(frames=12, collar=0.0, hipjoint=False, twist=None, hand_end=True, fingers=0, wrist_bend=0.0,
-             head_top=True, knee_bend=70.0, elbow_bend=80.0, spine=True, face=False, trunk_stub=False):
+             head_top=True, knee_bend=70.0, elbow_bend=80.0, spine=True, face=False, trunk_stub=False,
+             upper_arm=0.28, forearm=0.25):
     """(names, parents, positions (F, J, 3), role of each joint) of a stick humanoid."""
     joints = []  # (role, parent role, rest position)
 
@@ -62,18 +63,19 @@ def humanoid(frames=12, collar=0.0, hipjoint=False, twist=None, hand_end=True, f
             top = f"collar_{s}"
         add(f"shoulder_{s}", top, ((0.02 + collar if collar else 0.18) * x, 0, 1.42))
         root = joints[-1][2][0]
-        add(f"elbow_{s}", f"shoulder_{s}", (root + 0.28 * x, 0, 1.42))
+        add(f"elbow_{s}", f"shoulder_{s}", (root + upper_arm * x, 0, 1.42))
         up = f"elbow_{s}"
         if twist is not None:
-            add(f"twist_{s}", up, (root + (0.28 + 0.25 * twist) * x, 0, 1.42))
+            add(f"twist_{s}", up, (root + (upper_arm + forearm * twist) * x, 0, 1.42))
             up = f"twist_{s}"
-        add(f"hand_{s}", up, (root + 0.53 * x, 0, 1.42))
+        wrist = root + (upper_arm + forearm) * x
+        add(f"hand_{s}", up, (wrist, 0, 1.42))
         if hand_end:
-            add(f"handend_{s}", f"hand_{s}", (root + 0.61 * x, 0, 1.42))
+            add(f"handend_{s}", f"hand_{s}", (wrist + 0.08 * x, 0, 1.42))
         for k in range(fingers):
             spread = 0.015 * (k - (fingers - 1) / 2)
-            add(f"finger{k}_{s}", f"hand_{s}", (root + 0.56 * x, spread, 1.42))
-            add(f"fingertip{k}_{s}", f"finger{k}_{s}", (root + 0.6 * x, spread, 1.42))
+            add(f"finger{k}_{s}", f"hand_{s}", (wrist + 0.03 * x, spread, 1.42))
+            add(f"fingertip{k}_{s}", f"finger{k}_{s}", (wrist + 0.07 * x, spread, 1.42))
     roles = [r for r, _, _ in joints]
     parents = [roles.index(p) if p else -1 for _, p, _ in joints]
     rest = np.array([p for _, _, p in joints])
@@ -218,3 +220,11 @@ def test_the_spine_is_the_first_trunk_joint_off_the_pelvis():
     names, parents, pos, roles = humanoid(spine=False)  # pelvis straight to chest
     body, _, _ = find_body(names, parents, pos)
     assert roles[body["spine"]] == roles[body["chest"]] == "chest"
+
+
+def test_the_shoulder_is_where_the_arm_leaves_the_body_width_not_the_collar():
+    # a short upper arm behind a long collar: collar-to-elbow has an upper arm's proportions,
+    # but a collar starts near the middle of the chest and a shoulder joint does not
+    names, parents, pos, roles = humanoid(collar=0.1, upper_arm=0.25, forearm=0.27)
+    check(names, parents, pos, roles)
+    check(names, parents, pos[0], roles)
