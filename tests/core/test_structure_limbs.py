@@ -22,7 +22,7 @@ def turn(axis, deg):
 
 def humanoid(frames=12, collar=0.0, hipjoint=False, twist=None, hand_end=True, fingers=0, wrist_bend=0.0,
              head_top=True, knee_bend=70.0, elbow_bend=80.0, spine=True, face=False, trunk_stub=False,
-             upper_arm=0.28, forearm=0.25):
+             upper_arm=0.28, forearm=0.25, ponytail=False):
     """(names, parents, positions (F, J, 3), role of each joint) of a stick humanoid."""
     joints = []  # (role, parent role, rest position)
 
@@ -51,6 +51,10 @@ def humanoid(frames=12, collar=0.0, hipjoint=False, twist=None, hand_end=True, f
     add("head", "neck", (0, 0, 1.6))
     if head_top:
         add("headtop", "head", (0, 0, 1.8))
+    if ponytail:  # hair from the back of the head down to the shoulder blades, longer than the neck
+        add("hair1", "head", (0, 0.1, 1.65))
+        add("hair2", "hair1", (0, 0.15, 1.45))
+        add("hair3", "hair2", (0, 0.15, 1.2))
     if face:
         for s, x in (("l", 1), ("r", -1)):
             add(f"eye_{s}", "head", (0.03 * x, -0.08, 1.66))
@@ -199,9 +203,10 @@ def test_an_arm_too_short_for_the_legs_is_no_humanoid():
         find_body(names, parents, pos)
 
 
-def test_legs_of_different_lengths_are_no_pair():
+@pytest.mark.parametrize("scale", [1.0, 0.01])
+def test_legs_of_different_lengths_are_no_pair(scale):
     names, parents, pos, roles = humanoid()
-    pos = pos.copy()
+    pos = scale * pos
     hip = pos[:, roles.index("hip_r")]
     for r in ("knee", "foot", "toe"):  # the right leg 40 % longer
         j = roles.index(f"{r}_r")
@@ -228,3 +233,8 @@ def test_the_shoulder_is_where_the_arm_leaves_the_body_width_not_the_collar():
     names, parents, pos, roles = humanoid(collar=0.1, upper_arm=0.25, forearm=0.27)
     check(names, parents, pos, roles)
     check(names, parents, pos[0], roles)
+
+
+def test_hair_hanging_from_the_head_leaves_the_head_found_by_its_first_step_up():
+    names, parents, pos, roles = humanoid(ponytail=True, face=True)
+    assert check(names, parents, pos, roles)["head"] == "head"

@@ -145,10 +145,12 @@ def test_bone_lengths_reach_and_longest_chains():
     assert sk.children == [[1, 3], [2], [], [], []]
 
 
-def test_a_longer_later_child_leads_the_chain():
+def test_a_longer_later_child_leads_the_chain_and_the_first_leads_a_tie():
     pos = np.array([(0, 0, 0), (1, 0, 0), (0, 2, 0), (0, 0, 1.5)], dtype=float)
     sk = Skeleton("r a b c".split(), [-1, 0, 0, 0], pos)
     assert sk.path(0) == [0, 2] and sk.size == 2
+    tie = Skeleton("r a b c".split(), [-1, 0, 0, 0], [(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1)])
+    assert tie.path(0) == [0, 1] and tie.size == 1
 
 
 def test_bends_are_the_largest_angle_and_its_range_over_frames():
