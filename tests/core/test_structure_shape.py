@@ -56,7 +56,8 @@ def check_body(motion, truth, positions=None):
     while trunk[-1] != found["chest"]:
         trunk.append(next(c for c in range(motion.n_joints) if motion.parents[c] == trunk[-1]
                           and (c == found["chest"] or below(motion, found["chest"], c))))
-    assert found["spine"] in trunk[1:], f"{motion.source}: the spine is not between pelvis and chest"
+    off = [j for j in trunk[1:] if not same_track(motion, j, found["pelvis"])]
+    assert found["spine"] == off[0], f"{motion.source}: the spine is not the first trunk joint off the pelvis"
     assert below(motion, found["neck"] if "neck" in found else found["head"], found["chest"])
     return body, up
 
