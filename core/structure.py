@@ -131,16 +131,16 @@ def limb_joints(sk, base, start, shape):
             kept.append(j)
             last = j
     if _moves(sk, kept):  # a fork, or the joint before a last bone, is a joint even held still
-        kept = [j for i, j in enumerate(kept) if i in (0, len(kept) - 1) or len(sk.children[j]) > 1
-                or not sk.children[sk.main[j]] or sk.bend(kept[i - 1], j, kept[i + 1]) > STRAIGHT_DEG]
+        inner = [j for a, j, c in zip(kept, kept[1:], kept[2:]) if len(sk.children[j]) > 1
+                 or not sk.children[sk.main[j]] or sk.bend(a, j, c) > STRAIGHT_DEG]
+        kept = [kept[0], *inner, kept[-1]]
     along = np.cumsum([sk.dist(kept[0], base)] + [sk.dist(a, b) for a, b in zip(kept, kept[1:])]) if kept else []
     found = []
     for i in range(min(3, len(kept) - 2)):
         for k in range(i + 1, len(kept) - 1):
             for m in range(k + 1, len(kept)):
+                # both > 0: kept joints lie apart, and a joint dropped between two was straight
                 upper, lower = along[k] - along[i], along[m] - along[k]
-                if upper <= 0 or lower <= 0:
-                    continue
                 length = upper + lower
                 score = abs(np.log(upper / lower / ratio))
                 score += 2 * max(0.0, along[i] / length - most_before)

@@ -20,10 +20,11 @@ def turn(axis, deg):
     return np.eye(3) + s * k + (1 - c) * k @ k
 
 
-def humanoid(frames=12, collar=0.0, hipjoint=False, twist=None, hand_end=True, fingers=0, wrist_bend=0.0,
+def humanoid(frames=12, collar=0.0, hipjoint=False, twist=None, hand_end=0.08, fingers=0, wrist_bend=0.0,
              head_top=True, knee_bend=70.0, elbow_bend=80.0, spine=True, face=False, trunk_stub=False,
              upper_arm=0.28, forearm=0.25, ponytail=False):
-    """(names, parents, positions (F, J, 3), role of each joint) of a stick humanoid."""
+    """(names, parents, positions (F, J, 3), role of each joint) of a stick humanoid (lengths in
+    metres: `collar`, `hand_end` and the arm's; `twist` is where along the forearm it sits)."""
     joints = []  # (role, parent role, rest position)
 
     def add(role, parent, pos):
@@ -75,7 +76,7 @@ def humanoid(frames=12, collar=0.0, hipjoint=False, twist=None, hand_end=True, f
         wrist = root + (upper_arm + forearm) * x
         add(f"hand_{s}", up, (wrist, 0, 1.42))
         if hand_end:
-            add(f"handend_{s}", f"hand_{s}", (wrist + 0.08 * x, 0, 1.42))
+            add(f"handend_{s}", f"hand_{s}", (wrist + hand_end * x, 0, 1.42))
         for k in range(fingers):
             spread = 0.015 * (k - (fingers - 1) / 2)
             add(f"finger{k}_{s}", f"hand_{s}", (wrist + 0.03 * x, spread, 1.42))
@@ -151,6 +152,7 @@ def test_a_twist_bone_near_the_wrist_is_not_the_wrist():
 def test_a_wrist_held_straight_is_still_the_hand():
     check(*humanoid(twist=0.5))  # the hand bone ends the chain: the joint before it counts
     check(*humanoid(twist=0.5, fingers=5, hand_end=False))  # the fingers fork there
+    check(*humanoid(twist=0.5, fingers=1, hand_end=0.05))  # so do a finger and a shorter hand bone
 
 
 def test_a_bending_wrist_is_the_hand_not_the_twist_beside_it():
