@@ -155,9 +155,8 @@ def limb_joints(sk, base, start, shape):
 
 
 def _moves(sk, chain):
-    """Whether the frames bend the chain at all: a still motion says nothing of twist bones."""
-    if len(sk.pos) < 2:
-        return False
+    """Whether the frames bend the chain at all: a still motion (or one pose) says nothing of
+    twist bones."""
     return any(sk.bend_range(a, b, c) > STRAIGHT_DEG for a, b, c in zip(chain, chain[1:], chain[2:]))
 
 
