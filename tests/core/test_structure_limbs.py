@@ -22,7 +22,7 @@ def turn(axis, deg):
 
 def humanoid(frames=12, collar=0.0, hipjoint=False, twist=None, hand_end=0.08, fingers=0, wrist_bend=0.0,
              head_top=True, knee_bend=70.0, elbow_bend=80.0, spine=True, face=False, trunk_stub=False,
-             upper_arm=0.28, forearm=0.25, ponytail=False):
+             upper_arm=0.28, forearm=0.25, ponytail=0.0):
     """(names, parents, positions (F, J, 3), role of each joint) of a stick humanoid (lengths in
     metres: `collar`, `hand_end` and the arm's; `twist` is where along the forearm it sits)."""
     joints = []  # (role, parent role, rest position)
@@ -52,10 +52,10 @@ def humanoid(frames=12, collar=0.0, hipjoint=False, twist=None, hand_end=0.08, f
     add("head", "neck", (0, 0, 1.6))
     if head_top:
         add("headtop", "head", (0, 0, 1.8))
-    if ponytail:  # hair from the back of the head down to the shoulder blades, longer than the neck
+    if ponytail:  # hair from the back of the head, hanging down `ponytail` metres
         add("hair1", "head", (0, 0.1, 1.65))
-        add("hair2", "hair1", (0, 0.15, 1.45))
-        add("hair3", "hair2", (0, 0.15, 1.2))
+        add("hair2", "hair1", (0, 0.15, 1.65 - ponytail / 2))
+        add("hair3", "hair2", (0, 0.15, 1.65 - ponytail))
     if face:
         for s, x in (("l", 1), ("r", -1)):
             add(f"eye_{s}", "head", (0.03 * x, -0.08, 1.66))
@@ -237,6 +237,14 @@ def test_the_shoulder_is_where_the_arm_leaves_the_body_width_not_the_collar():
     check(names, parents, pos[0], roles)
 
 
-def test_hair_hanging_from_the_head_leaves_the_head_found_by_its_first_step_up():
-    names, parents, pos, roles = humanoid(ponytail=True, face=True)
-    assert check(names, parents, pos, roles)["head"] == "head"
+@pytest.mark.parametrize("scale", [1.0, 0.01])
+@pytest.mark.parametrize("hair", [0.45, 1.2])  # shorter than an arm, or longer
+def test_hair_hanging_from_the_head_leaves_the_head_found_by_its_first_step_up(hair, scale):
+    names, parents, pos, roles = humanoid(ponytail=hair, face=True)
+    assert check(names, parents, scale * pos, roles)["head"] == "head"
+
+
+@pytest.mark.parametrize("offset", [(100.0, -50.0, 30.0), (0.0, 0.0, -20.0)])
+def test_where_the_rig_stands_does_not_matter(offset):
+    names, parents, pos, roles = humanoid(collar=0.16, face=True, fingers=5, hipjoint=True)
+    assert check(names, parents, pos + offset, roles)["head"] == "head"
