@@ -201,8 +201,9 @@ def test_an_arm_too_short_for_the_legs_is_no_humanoid():
         for r in ("elbow", "hand", "handend"):
             j = roles.index(f"{r}_{s}")
             pos[:, j] = shoulder + (pos[:, j] - shoulder) / 6
-    with pytest.raises(MappingError, match="not a humanoid"):
+    with pytest.raises(MappingError, match="not a humanoid") as error:
         find_body(names, parents, pos)
+    assert error.value.missing == ("pelvis",)
 
 
 @pytest.mark.parametrize("scale", [1.0, 0.01])
@@ -245,6 +246,7 @@ def test_hair_hanging_from_the_head_leaves_the_head_found_by_its_first_step_up(h
 
 
 @pytest.mark.parametrize("offset", [(100.0, -50.0, 30.0), (0.0, 0.0, -20.0)])
-def test_where_the_rig_stands_does_not_matter(offset):
+@pytest.mark.parametrize("heading", [0.0, -45.0, 135.0])
+def test_where_the_rig_stands_and_faces_does_not_matter(offset, heading):
     names, parents, pos, roles = humanoid(collar=0.16, face=True, fingers=5, hipjoint=True)
-    assert check(names, parents, pos + offset, roles)["head"] == "head"
+    assert check(names, parents, pos @ turn(2, heading).T + offset, roles)["head"] == "head"

@@ -87,20 +87,23 @@ def test_an_arm_with_no_elbow_is_no_humanoid(performer):
     pos = shape_of(motion)
     for side in ("l", "r"):  # the hand hangs from the shoulder, the elbow joint goes
         pos[:, truth[f"elbow_{side}"]] = pos[:, truth[f"shoulder_{side}"]]
-    with pytest.raises(MappingError, match=r"not a humanoid: the arm from 'B\d+' has fewer than three joints"):
+    with pytest.raises(MappingError, match=r"not a humanoid: the arm from 'B\d+' has fewer than three joints") as e:
         find_body(names, parents, pos)
+    assert e.value.missing == ("pelvis",)  # no humanoid: not even its pelvis
 
 
 @pytest.mark.parametrize("n", [0, 4])
 def test_fewer_than_five_bones_are_no_body(n):
-    with pytest.raises(MappingError, match=f"not a humanoid: {n} bones, no body to map"):
+    with pytest.raises(MappingError, match=f"not a humanoid: {n} bones, no body to map") as error:
         find_body([f"B{j}" for j in range(n)], [-1] + list(range(n - 1)) if n else [],
                   np.arange(3 * n, dtype=float).reshape(n, 3))
+    assert error.value.missing == ("pelvis",)
 
 
 def test_a_rig_of_coincident_joints_is_no_body():
-    with pytest.raises(MappingError, match="not a humanoid: 6 bones, no body to map"):
+    with pytest.raises(MappingError, match="not a humanoid: 6 bones, no body to map") as error:
         find_body([f"B{j}" for j in range(6)], [-1, 0, 1, 2, 3, 4], np.ones((6, 3)))
+    assert error.value.missing == ("pelvis",)
 
 
 def quadruped(prop=False):
@@ -126,6 +129,7 @@ def test_a_quadruped_is_described_by_its_chains(scale, prop):
     names, parents, pts = quadruped(prop)
     with pytest.raises(MappingError) as error:
         find_body(names, parents, scale * pts)
+    assert error.value.missing == ("pelvis",)
     # from the hips: the spine (its longest path ends in a front foot), two hind legs down, the tail level
     assert str(error.value) == ("not a humanoid: 4 limb chains leave its biggest fork 'hips', 3 below it "
                                 "and 1 above; a humanoid has two legs below a pelvis and two arms and a "
