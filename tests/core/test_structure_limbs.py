@@ -22,9 +22,10 @@ def turn(axis, deg):
 
 def humanoid(frames=12, collar=0.0, hipjoint=False, twist=None, hand_end=0.08, fingers=0, wrist_bend=0.0,
              head_top=True, knee_bend=70.0, elbow_bend=80.0, spine=True, face=False, trunk_stub=False,
-             upper_arm=0.28, forearm=0.25, ponytail=0.0):
+             upper_arm=0.28, forearm=0.25, ponytail=0.0, cape=0.0, back_prop=False):
     """(names, parents, positions (F, J, 3), role of each joint) of a stick humanoid (lengths in
-    metres: `collar`, `hand_end` and the arm's; `twist` is where along the forearm it sits)."""
+    metres: `collar`, `hand_end`, `cape` and the arm's; `twist` is where along the forearm it
+    sits; `face` True for eyes and a jaw, "jaw" for a jaw alone)."""
     joints = []  # (role, parent role, rest position)
 
     def add(role, parent, pos):
@@ -57,7 +58,7 @@ def humanoid(frames=12, collar=0.0, hipjoint=False, twist=None, hand_end=0.08, f
         add("hair2", "hair1", (0, 0.15, 1.65 - ponytail / 2))
         add("hair3", "hair2", (0, 0.15, 1.65 - ponytail))
     if face:
-        for s, x in (("l", 1), ("r", -1)):
+        for s, x in (("l", 1), ("r", -1)) if face is True else ():
             add(f"eye_{s}", "head", (0.03 * x, -0.08, 1.66))
         add("jaw", "head", (0, -0.03, 1.58))
         add("jawtip", "jaw", (0, -0.08, 1.53))
@@ -81,6 +82,13 @@ def humanoid(frames=12, collar=0.0, hipjoint=False, twist=None, hand_end=0.08, f
             spread = 0.015 * (k - (fingers - 1) / 2)
             add(f"finger{k}_{s}", f"hand_{s}", (wrist + 0.03 * x, spread, 1.42))
             add(f"fingertip{k}_{s}", f"finger{k}_{s}", (wrist + 0.07 * x, spread, 1.42))
+    for s, x in (("l", 1), ("r", -1)) if cape else ():  # two cloth chains from the chest, hanging
+        add(f"cape1_{s}", "chest", (0.15 * x, 0.1, 1.4))
+        add(f"cape2_{s}", f"cape1_{s}", (0.15 * x, 0.12, 1.4 - cape / 2))
+        add(f"cape3_{s}", f"cape2_{s}", (0.15 * x, 0.14, 1.4 - cape))
+    if back_prop:  # a sword on the back, rising from the chest, listed after the neck
+        add("scabbard", "chest", (0.05, 0.1, 1.42))
+        add("sword", "scabbard", (0.1, 0.12, 1.62))
     roles = [r for r, _, _ in joints]
     parents = [roles.index(p) if p else -1 for _, p, _ in joints]
     rest = np.array([p for _, _, p in joints])
@@ -250,3 +258,18 @@ def test_hair_hanging_from_the_head_leaves_the_head_found_by_its_first_step_up(h
 def test_where_the_rig_stands_and_faces_does_not_matter(offset, heading):
     names, parents, pos, roles = humanoid(collar=0.16, face=True, fingers=5, hipjoint=True)
     assert check(names, parents, pos @ turn(2, heading).T + offset, roles)["head"] == "head"
+
+
+def test_the_head_forks_into_a_head_top_and_a_jaw():
+    names, parents, pos, roles = humanoid(face="jaw")
+    assert check(names, parents, pos, roles)["head"] == "head"
+
+
+def test_a_cape_from_the_chest_is_no_pair_of_arms():
+    # two cloth chains, exactly symmetric like the arms and 0.8 of their length, hanging down
+    check(*humanoid(cape=0.55))
+
+
+def test_a_prop_rising_from_the_chest_is_not_the_head():
+    names, parents, pos, roles = humanoid(back_prop=True, face=True)
+    assert check(names, parents, pos, roles)["head"] == "head"

@@ -184,7 +184,8 @@ def test_helper_bones_are_told_by_their_names():
     assert sk.helper == [True, True, True, True, False, False, False]
 
 
-def test_branches_are_the_long_children_looking_through_a_fork_on_the_joint():
+@pytest.mark.parametrize("scale", [1.0, 0.01, 100.0])
+def test_branches_are_the_long_children_looking_through_a_fork_on_the_joint(scale):
     # j has: a finger (short), a long arm, and a zero-length bone that forks into two legs
     pts = {"j": (0, 0, 1), "finger": (0.02, 0, 1), "arm1": (0.5, 0, 1), "arm2": (1, 0, 1),
            "fork": (0, 0, 1), "leg1": (0.1, 0, 0.5), "leg1b": (0.1, 0, 0), "leg2": (-0.1, 0, 0.4),
@@ -192,7 +193,8 @@ def test_branches_are_the_long_children_looking_through_a_fork_on_the_joint():
     parents = {"j": None, "finger": "j", "arm1": "j", "arm2": "arm1", "fork": "j", "leg1": "fork",
                "leg1b": "leg1", "leg2": "fork", "leg2b": "leg2"}
     names = list(pts)
-    sk = Skeleton(names, [names.index(parents[n]) if parents[n] else -1 for n in names], list(pts.values()))
+    sk = Skeleton(names, [names.index(parents[n]) if parents[n] else -1 for n in names],
+                  scale * np.array(list(pts.values())))
     assert [names[c] for c in sk.branches(0)] == ["leg1", "leg2", "arm1"]  # longest first
 
 
