@@ -49,7 +49,7 @@ class Skeleton:
             if p >= 0:
                 self.children[p].append(j)
         up = np.array([max(p, 0) for p in self.parents], dtype=np.int64)
-        bone = np.median(np.linalg.norm(self.pos - self.pos[:, up], axis=2), axis=0) if n else np.zeros(0)
+        bone = np.median(np.linalg.norm(self.pos - self.pos[:, up], axis=2), axis=0)
         self.bone = bone = np.where(np.asarray(self.parents) >= 0, bone, 0.0)
         length, reach, main = bone.tolist(), [0.0] * n, [-1] * n  # longest path down, its first child
         for j in range(n - 1, -1, -1):
