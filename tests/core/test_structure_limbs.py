@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from core.errors import MappingError
+from core.skeleton import _is_below
 from core.structure import Skeleton, find_body, limb_joints
 
 
@@ -94,7 +95,7 @@ def humanoid(frames=12, collar=0.0, hipjoint=False, twist=None, hand_end=0.08, f
     rest = np.array([p for _, _, p in joints])
 
     def below(j):
-        return [c for c in range(len(roles)) if c != j and _hangs(parents, c, j)]
+        return [c for c in range(len(roles)) if c != j and _is_below(parents, c, j)]
 
     out = []
     for f in range(frames):
@@ -111,14 +112,6 @@ def humanoid(frames=12, collar=0.0, hipjoint=False, twist=None, hand_end=0.08, f
             pos[moved] = (pos[moved] - pos[j]) @ turn(axis, deg).T + pos[j]
         out.append(pos)
     return [f"B{j}" for j in range(len(roles))], parents, np.array(out), roles
-
-
-def _hangs(parents, joint, ancestor):
-    while joint >= 0:
-        joint = parents[joint]
-        if joint == ancestor:
-            return True
-    return False
 
 
 def body_roles(roles, body):

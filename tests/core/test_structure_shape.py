@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from core.errors import MappingError
+from core.skeleton import _is_below
 from core.structure import Skeleton, find_body
 from core.synth import keypose_motion
 from tests.core.test_rigs import CONVENTIONS, SYNTH, build, same_track
@@ -28,11 +29,7 @@ def shape_of(motion):
 
 
 def below(motion, joint, ancestor):
-    while joint >= 0:
-        joint = motion.parents[joint]
-        if joint == ancestor:
-            return True
-    return False
+    return _is_below(motion.parents, joint, ancestor)
 
 
 def check_body(motion, truth, positions=None):
