@@ -43,8 +43,8 @@ MODULES = {
     "core/detectors/xiao.py": ["test_xiao*.py", "test_baselines.py"],
     "core/rotations.py": ["test_rotations*.py", "test_posefk.py"],
     "core/detectors/assa.py": ["test_assa*.py", "test_baselines.py"],
-    "core/skeleton.py": ["test_skeleton*.py", "test_rigs*.py", "test_foundation.py"],
-    "core/structure.py": ["test_rigs*.py"],
+    "core/skeleton.py": ["test_skeleton*.py", "test_rigs_edge.py", "test_foundation.py"],
+    "core/structure.py": ["test_structure*.py", "test_rigs_edge.py"],
     "core/posefk.py": ["test_posefk*.py"],
     "core/io/bvh.py": ["test_io_bvh*.py"],
     "core/io/asfamc.py": ["test_io_asfamc*.py"],
@@ -79,7 +79,8 @@ def run_module(module, workers, python):
     shutil.rmtree(work, ignore_errors=True)
     work.mkdir(parents=True)
     shutil.copytree(REPO / "core", work / "core", ignore=shutil.ignore_patterns("__pycache__"))
-    shutil.copytree(REPO / "tests" / "core", work / "tests" / "core", ignore=shutil.ignore_patterns("__pycache__"))
+    for part in ("core", "data"):  # the core tests read the clips of tests/data
+        shutil.copytree(REPO / "tests" / part, work / "tests" / part, ignore=shutil.ignore_patterns("__pycache__"))
     shutil.copytree(REPO / "bench", work / "bench", ignore=shutil.ignore_patterns("__pycache__"))  # reference oracles
     tests = test_files(MODULES[module])
     (work / "pyproject.toml").write_text(config(module, tests))

@@ -49,7 +49,7 @@ class Skeleton:
             if p >= 0:
                 self.children[p].append(j)
         up = np.array([max(p, 0) for p in self.parents], dtype=np.int64)
-        bone = np.median(np.linalg.norm(self.pos - self.pos[:, up], axis=2), axis=0) if n else np.zeros(0)
+        bone = np.median(np.linalg.norm(self.pos - self.pos[:, up], axis=2), axis=0)
         self.bone = bone = np.where(np.asarray(self.parents) >= 0, bone, 0.0)
         length, reach, main = bone.tolist(), [0.0] * n, [-1] * n  # longest path down, its first child
         for j in range(n - 1, -1, -1):
@@ -131,16 +131,16 @@ def limb_joints(sk, base, start, shape):
             kept.append(j)
             last = j
     if _moves(sk, kept):  # a fork, or the joint before a last bone, is a joint even held still
-        kept = [j for i, j in enumerate(kept) if i in (0, len(kept) - 1) or len(sk.children[j]) > 1
-                or not sk.children[sk.main[j]] or sk.bend(kept[i - 1], j, kept[i + 1]) > STRAIGHT_DEG]
+        inner = [j for a, j, c in zip(kept, kept[1:], kept[2:]) if len(sk.children[j]) > 1
+                 or not sk.children[sk.main[j]] or sk.bend(a, j, c) > STRAIGHT_DEG]
+        kept = [kept[0], *inner, kept[-1]]
     along = np.cumsum([sk.dist(kept[0], base)] + [sk.dist(a, b) for a, b in zip(kept, kept[1:])]) if kept else []
     found = []
     for i in range(min(3, len(kept) - 2)):
         for k in range(i + 1, len(kept) - 1):
             for m in range(k + 1, len(kept)):
+                # both > 0: kept joints lie apart, and a joint dropped between two was straight
                 upper, lower = along[k] - along[i], along[m] - along[k]
-                if upper <= 0 or lower <= 0:
-                    continue
                 length = upper + lower
                 score = abs(np.log(upper / lower / ratio))
                 score += 2 * max(0.0, along[i] / length - most_before)
@@ -155,9 +155,8 @@ def limb_joints(sk, base, start, shape):
 
 
 def _moves(sk, chain):
-    """Whether the frames bend the chain at all: a still motion says nothing of twist bones."""
-    if len(sk.pos) < 2:
-        return False
+    """Whether the frames bend the chain at all: a still motion (or one pose) says nothing of
+    twist bones."""
     return any(sk.bend_range(a, b, c) > STRAIGHT_DEG for a, b, c in zip(chain, chain[1:], chain[2:]))
 
 
