@@ -48,7 +48,7 @@ MODULES = {
     "core/posefk.py": ["test_posefk*.py"],
     "core/io/bvh.py": ["test_io_bvh*.py"],
     "core/io/asfamc.py": ["test_io_asfamc*.py"],
-    "core/reduce.py": ["test_reduce*.py"],
+    "core/reduce.py": ["test_reduce_*.py"],  # the fast ones; test_reduce.py (the big rig) runs in the suite
     "core/compress.py": ["test_compress*.py"],
 }
 KILLED = {1, 3, 36, -24, 24, 152, 255}  # a test failed, or the mutant ran past mutmut's time limit
@@ -66,6 +66,7 @@ def config(module, tests):
     """The repository's pyproject.toml plus a [tool.mutmut] section for this one module."""
     return (REPO / "pyproject.toml").read_text() + "\n[tool.mutmut]\n" + "\n".join([
         'source_paths = ["core"]',
+        'also_copy = ["bench"]',
         f"only_mutate = {json.dumps([module])}",
         f"pytest_add_cli_args_test_selection = {json.dumps(tests)}",
         "use_git_change_detection = false",
@@ -79,6 +80,7 @@ def run_module(module, workers, python):
     work.mkdir(parents=True)
     shutil.copytree(REPO / "core", work / "core", ignore=shutil.ignore_patterns("__pycache__"))
     shutil.copytree(REPO / "tests" / "core", work / "tests" / "core", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(REPO / "bench", work / "bench", ignore=shutil.ignore_patterns("__pycache__"))  # reference oracles
     tests = test_files(MODULES[module])
     (work / "pyproject.toml").write_text(config(module, tests))
     env = dict(os.environ, KEYPOSE_THREADS="1")  # the tests read the small clips of tests/data
