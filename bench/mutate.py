@@ -42,7 +42,7 @@ MODULES = {
     "core/detectors/gong.py": ["test_gong*.py", "test_baselines.py"],
     "core/detectors/xiao.py": ["test_xiao*.py", "test_baselines.py"],
     "core/rotations.py": ["test_rotations*.py", "test_posefk.py"],
-    "core/detectors/assa.py": ["test_assa*.py", "test_baselines.py"],
+    "core/detectors/assa.py": ["test_assa_*.py"],  # the fast ones; test_baselines.py runs in the suite
     "core/skeleton.py": ["test_skeleton*.py", "test_rigs*.py", "test_foundation.py"],
     "core/structure.py": ["test_rigs*.py"],
     "core/posefk.py": ["test_posefk*.py"],
@@ -83,7 +83,9 @@ def run_module(module, workers, python):
     shutil.copytree(REPO / "bench", work / "bench", ignore=shutil.ignore_patterns("__pycache__"))  # reference oracles
     tests = test_files(MODULES[module])
     (work / "pyproject.toml").write_text(config(module, tests))
-    env = dict(os.environ, KEYPOSE_THREADS="1")  # the tests read the small clips of tests/data
+    # the tests read the small clips of tests/data; one BLAS thread too: on a busy machine threads
+    # made each small eigendecomposition of the tests several times slower
+    env = dict(os.environ, KEYPOSE_THREADS="1", OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
     with open(work / "mutmut.log", "w") as log:
         subprocess.run([python, "-m", "mutmut", "run", "--max-children", str(workers)],
                        cwd=work, env=env, stdout=log, stderr=subprocess.STDOUT, check=False)
