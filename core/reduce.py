@@ -45,13 +45,12 @@ SLIDE_CANDIDATES = 8  # places tried for a kept frame between its neighbours
 
 
 def channel_tolerances(values, sensitivity, tolerance_cm):
-    """How far (channel units) each channel may deviate: `tolerance_cm` of joint motion through
-    its sensitivity (metres per unit), or a small part of its range where it moves no joint."""
-    sensitivity = np.asarray(sensitivity, dtype=np.float64)
-    spread = np.ptp(values, axis=0) if len(values) else np.zeros(values.shape[1])
+    """How far (channel units) each channel of `values` (T >= 1, C) may deviate: `tolerance_cm` of
+    joint motion through its `sensitivity` ((C,) metres per unit), or a small part of its range
+    where it moves no joint."""
     moving = sensitivity > 0
     return np.where(moving, tolerance_cm / 100.0 / np.where(moving, sensitivity, 1.0),
-                    RELATIVE_TOLERANCE * spread)
+                    RELATIVE_TOLERANCE * np.ptp(values, axis=0))
 
 
 class Reduction(ChannelCurves):

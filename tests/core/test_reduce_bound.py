@@ -284,29 +284,71 @@ def test_pins_key_every_channel_of_the_joint():
     assert 90 in reduction.frames  # pinned frames are never pruned
 
 
-def test_measured_errors_are_keyed_on_the_kept_frames_around_them():
-    """`fix`: every channel moving the worst joint and deviating there gets a key on the kept
-    frame nearest the error inside its segment."""
-    reduction = arm()
-    reduction.refine(1.0)
-    reduction.thin(5.0)
+def test_measured_errors_are_keyed_on_the_nearest_kept_frame():
+    """`fix`: every channel that moves the worst joint and deviates there gets a key on the kept
+    frame nearest the error inside its segment; no frame is added."""
+    frames = [0, 30, 60, 90, T - 1]
+    for t, nearest in ((35, 30), (58, 60)):
+        reduction = arm(frames=frames)
+        reduction.thin(1000.0)  # every channel keyed on the ends only
+        assert all(keys == [0, T - 1] for keys in reduction.keys)
+        deviating = [c for c in np.flatnonzero(INFLUENCE[3]) if reduction.fitted[t, c] != VALUES[t, c]]
+        assert len(deviating) >= 4
+        measured = np.zeros((T, N_JOINTS))
+        measured[t] = [0.5, 0.8, 1.0, 2.0]  # the hand is the worst
+        assert reduction.fix(measured, 0.6) is True
+        assert reduction.frames == frames
+        assert [c for c, keys in enumerate(reduction.keys) if keys != [0, T - 1]] == deviating
+        assert all(reduction.keys[c] == [0, nearest, T - 1] for c in deviating)
+        check_consistent(reduction)
+
+
+def test_forcing_keys_back_the_fewest_channels_that_err_most():
+    """One joint moved by three channels of one shape and different sizes, its error the sum of
+    each deviation times the channel's sensitivity: where the bound is exceeded, the channels
+    are keyed largest first until what the rest add is within half the bound."""
+    n = 41
+    t = np.arange(n) / (n - 1)
+    shape = np.sin(np.pi * t) ** 4
+    sensitivity = np.array([1.0, 3.0, 0.2])
+    weights = np.array([5.0, 1.0, 0.5])  # cm per unit of `shape`'s deviation
+    values = shape[:, None] * weights / sensitivity / 100.0
+    deviation = np.abs(fit_all(shape[:, None], np.array([0, n - 1]))[:, 0] - shape)
+    worst = int(np.argmax(np.where(np.arange(n) == 20, 0.0, deviation)))  # not a kept frame
+    rest = (weights[1] + weights[2]) * deviation[worst]  # once the largest is keyed
+    bound = 2.0 * rest * 1.005
+    assert weights.sum() * deviation[worst] > bound
+    reduction = Reduction(values, None, [20], sensitivity, np.ones((1, 3), dtype=bool))
+    assert reduction.thin(1000.0, bound)
+    assert reduction.keys == [[0, 20, n - 1], [0, n - 1], [0, n - 1]]
+
+
+def test_a_bound_unmet_on_one_frame_is_met_on_every_other():
+    """The original 1 cm off what the rig can pose on one frame: refinement and thinning say
+    the bound is not met, and meet it everywhere else without keeping frames to no avail."""
+    original = ORIGINAL.copy()
+    original[70, 3, 2] += 0.01
+    reduction = arm(original=original)
+    assert reduction.refine(0.5) is False
     frames = reduction.frames
-    t = next(f for f in range(1, T - 1) if f not in frames and reduction.errors_cm[f, 3] > 0.05)
-    deviating = [c for c in np.flatnonzero(INFLUENCE[3])
-                 if abs(reduction.fitted[t, c] - VALUES[t, c]) > 0]
-    before = [list(k) for k in reduction.keys]
-    measured = np.zeros((T, N_JOINTS))
-    measured[t, 3] = 1.0
-    assert reduction.fix(measured, 0.5) is True
+    assert reduction.thin(0.3, 0.5) is False
     assert reduction.frames == frames
-    for c in deviating:
-        added = set(reduction.keys[c]) - set(before[c])
-        assert len(added) == 1
-        a = max(k for k in before[c] if k < t)
-        b = min(k for k in before[c] if k > t)
-        inside = [f for f in frames if a < f < b]
-        assert added == {min(inside, key=lambda f: abs(f - t))}
-    check_consistent(reduction)
+    errors = error_cm(played(reduction), original)
+    np.testing.assert_allclose(reduction.errors_cm, errors, atol=1e-5)
+    assert np.unique(np.argwhere(errors > 0.5)[:, 0]).tolist() == [70]
+
+
+def test_thinning_with_no_tolerance_keeps_the_error():
+    reduction = arm()
+    reduction.refine(0.5)
+    before = reduction.errors_cm.copy()
+    assert reduction.thin(0.0) is True
+    np.testing.assert_allclose(reduction.errors_cm, before, atol=1e-9)
+
+
+def test_the_first_frame_may_be_a_key_pose_or_pinned():
+    assert arm(frames=[0, 5, T - 1]).frames == [0, 5, T - 1]
+    assert arm(frames=(), pins=[(0, 1), (7, 2)]).frames == [0, 7, T - 1]
 
 
 def test_measured_errors_where_no_channel_can_take_a_key_keep_the_frame():
@@ -331,9 +373,8 @@ def test_measured_errors_on_fully_keyed_frames_cannot_be_fixed():
 
 def test_channel_tolerances_follow_the_sensitivity():
     values = np.array([[0.0, 1.0, 5.0], [2.0, 3.0, 1.0], [1.0, 2.0, 9.0]])
-    got = channel_tolerances(values, [0.5, 2.0, 0.0], 1.0)
+    got = channel_tolerances(values, np.array([0.5, 2.0, 0.0]), 1.0)
     np.testing.assert_allclose(got, [0.01 / 0.5, 0.01 / 2.0, RELATIVE_TOLERANCE * 8.0])
-    assert channel_tolerances(np.zeros((0, 2)), [0.0, 1.0], 1.0).tolist() == [0.0, 0.01]
 
 
 def test_float32_channels_stay_float32():
