@@ -158,7 +158,7 @@ class Reduction(ChannelCurves):
         bound = self._bound(max_error_cm)
         frame_error = self.errors_cm.max(axis=1)
         pending = [f for f in self._kept if f not in self._protected]
-        pending.sort(key=lambda f: frame_error[slice(*self._span(f))].max(initial=0.0))
+        pending.sort(key=lambda f: frame_error[slice(*self._span(f))].max())  # a span holds f
         while pending:
             batch, spans, later = [], [], []
             for f in pending:

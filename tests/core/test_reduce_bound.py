@@ -351,6 +351,37 @@ def test_the_first_frame_may_be_a_key_pose_or_pinned():
     assert arm(frames=(), pins=[(0, 1), (7, 2)]).frames == [0, 7, T - 1]
 
 
+def test_measured_errors_on_a_kept_frame_key_it():
+    frames = [0, 30, 60, 90, T - 1]
+    reduction = arm(frames=frames)
+    reduction.thin(1000.0)  # every channel keyed on the ends only
+    deviating = [c for c in np.flatnonzero(INFLUENCE[2]) if reduction.fitted[60, c] != VALUES[60, c]]
+    assert len(deviating) >= 3
+    measured = np.zeros((T, N_JOINTS))
+    measured[[0, 60, T - 1], 2] = 2.0  # the ends are keyed on every channel already
+    assert reduction.fix(measured, 1.0) is True
+    assert reduction.frames == frames
+    assert [c for c, keys in enumerate(reduction.keys) if keys != [0, T - 1]] == deviating
+    assert all(reduction.keys[c] == [0, 60, T - 1] for c in deviating)
+
+
+def test_refining_after_thinning_meets_a_tighter_bound():
+    reduction = arm()
+    reduction.refine(1.0)
+    reduction.thin(5.0)
+    assert reduction.max_cm > 1.0
+    assert reduction.refine(0.5) is True
+    assert check_consistent(reduction).max() <= 0.5
+
+
+def test_a_still_pose_needs_no_frame():
+    still = np.zeros((T, 7))
+    reduction = arm(values=still, frames=())
+    reduction.grow_to(10)  # no frame errs: none is kept
+    assert reduction.frames == [0, T - 1] and reduction.max_cm == 0.0
+    assert reduction.refine(0.0) and reduction.frames == [0, T - 1]
+
+
 def test_measured_errors_where_no_channel_can_take_a_key_keep_the_frame():
     reduction = arm(frames=())
     measured = np.zeros((T, N_JOINTS))
