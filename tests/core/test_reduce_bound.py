@@ -148,6 +148,9 @@ def test_sliding_moves_frames_only_where_the_error_drops():
     assert reduction.frames != before  # the greedy frames are not the best places
     assert reduction.max_cm <= worst
     check_consistent(reduction)
+    measured = np.zeros((T, N_JOINTS))
+    measured[1, 3] = 1.0
+    assert reduction.fix(measured, 0.5) is True  # what was measured after sliding is answered
     tight = arm()
     tight.grow_to(6)
     tight.slide(0.0)  # no move can keep every error within 0: nothing moves
@@ -161,6 +164,7 @@ def test_pruning_drops_what_the_bound_does_not_need():
     reduction.prune(loose)
     assert reduction.frames == [0, KEY_POSE, T - 1]
     check_consistent(reduction)
+    assert reduction.refine(0.0) and reduction.max_cm == 0.0  # pruned frames can be kept again
     kept = arm()
     kept.grow_to(12)
     frames = kept.frames
@@ -260,6 +264,20 @@ def test_the_original_given_is_what_is_measured_against():
     np.testing.assert_allclose(given.errors_cm, posed.errors_cm, atol=1e-12)
 
 
+def test_a_rig_posed_per_frame_is_posed_on_the_frames_measured():
+    """Something unkeyed that moves the rig with time (a parent's drift) cancels out of the error
+    only if every pose is taken on its own frame."""
+    def drifting(values, rows):
+        assert len(rows) == len(values)  # one frame per row of channel values
+        return pose(values) + np.asarray(rows)[:, None, None] * np.array([0.002, -0.001, 0.0])
+
+    still, drifted = arm(), arm(positions=drifting)
+    for reduction in (still, drifted):
+        assert reduction.refine(0.5)
+    assert drifted.frames == still.frames
+    np.testing.assert_allclose(drifted.errors_cm, still.errors_cm, atol=1e-9)
+
+
 def test_without_a_rig_model_the_first_order_estimate_bounds_the_error():
     """With no poser the error is Σ |deviation| · sensitivity over the channels moving a joint;
     for rotations and translations that is at least the distance it moves."""
@@ -346,9 +364,36 @@ def test_thinning_with_no_tolerance_keeps_the_error():
     np.testing.assert_allclose(reduction.errors_cm, before, atol=1e-9)
 
 
-def test_the_first_frame_may_be_a_key_pose_or_pinned():
+def test_the_first_frame_may_be_a_key_pose_and_the_root_pinned():
     assert arm(frames=[0, 5, T - 1]).frames == [0, 5, T - 1]
-    assert arm(frames=(), pins=[(0, 1), (7, 2)]).frames == [0, 7, T - 1]
+    pinned = arm(frames=(), pins=[(0, 1), (7, 0)])
+    assert pinned.frames == [0, 7, T - 1]
+    assert all(7 in pinned.keys[c] for c in range(3))  # the root's channels
+
+
+def test_two_frames_are_enough():
+    reduction = arm(values=VALUES[:2], frames=(), original=ORIGINAL[:2])
+    assert reduction.frames == [0, 1] and reduction.max_cm == 0.0
+    assert reduction.refine(0.1) and reduction.thin(0.1, 0.1)
+
+
+def test_refining_then_fixing_what_was_measured():
+    reduction = arm()
+    reduction.refine(1.0)
+    measured = reduction.errors_cm * 10.0  # as if it were played worse than the model says
+    assert (measured > 1.0).any()
+    assert reduction.fix(measured, 1.0) is True
+
+
+def test_grow_to_after_thinning_adds_frames_not_keys_on_the_kept_ones():
+    reduction = arm()
+    reduction.refine(1.0)
+    reduction.thin(5.0)
+    kept = set(reduction.frames)
+    before = [set(keys) for keys in reduction.keys]
+    reduction.grow_to(len(kept) + 3)
+    assert len(reduction.frames) == len(kept) + 3
+    assert [set(keys) & kept for keys in reduction.keys] == before
 
 
 def test_measured_errors_on_a_kept_frame_key_it():
@@ -410,8 +455,9 @@ def test_channel_tolerances_follow_the_sensitivity():
 
 def test_float32_channels_stay_float32():
     for dtype, expected in ((np.float32, np.float32), (np.float64, np.float64), (np.int64, np.float64)):
-        reduction = arm(values=VALUES.astype(dtype), frames=())
+        reduction = arm(values=VALUES.astype(dtype), frames=(), original=ORIGINAL)
         assert reduction.errors_cm.dtype == expected and reduction.fitted.dtype == expected
+        assert reduction.original.dtype == expected  # the poses too: half the memory in float32
 
 
 def test_errors_are_posed_in_batches_as_in_one(monkeypatch):
@@ -431,7 +477,7 @@ def test_errors_are_posed_in_batches_as_in_one(monkeypatch):
     (lambda: arm(values=VALUES[:, 0]), "shape"),
     (lambda: Reduction(VALUES, pose, (), np.ones(6), INFLUENCE), r"sensitivity must be \(7,\)"),
     (lambda: Reduction(VALUES, pose, (), SENSITIVITY, INFLUENCE[:3]), r"influence \(4, 7\)"),
-    (lambda: Reduction(VALUES, None, (), SENSITIVITY), "influence"),
+    (lambda: Reduction(VALUES, None, (), SENSITIVITY), "^a reduction without a rig model needs the channels' influence$"),
     (lambda: arm(pins=[(10, N_JOINTS)]), "one of the 4 joints"),
     (lambda: arm(pins=[(10, -1)]), "one of the 4 joints"),
     (lambda: arm(pins=[(T, 1)]), "outside the range"),
