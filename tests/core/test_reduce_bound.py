@@ -157,6 +157,32 @@ def test_sliding_moves_frames_only_where_the_error_drops():
     assert tight.frames == before
 
 
+def estimate_cm(frames):
+    """(T, J) the first-order error (no rig model) of every channel keyed on `frames`."""
+    curves = fit_all(VALUES, np.array(sorted(frames)))
+    return np.abs(curves - VALUES) * SENSITIVITY @ INFLUENCE.T * 100.0
+
+
+@pytest.mark.parametrize("spacing", [3, 6])
+def test_sliding_puts_a_frame_where_its_stretches_err_least(spacing):
+    """Between key poses `spacing` frames apart, the one frame added moves to the place (any
+    between its neighbours) of least worst error over its two stretches, if that is lower."""
+    protected = list(range(0, T, spacing))
+    reduction = Reduction(VALUES, None, protected, SENSITIVITY, INFLUENCE)
+    reduction.grow_to(len(protected) + 1)
+    (f,) = set(reduction.frames) - set(protected)
+    a, b = f - f % spacing, f - f % spacing + spacing
+
+    def worst(g):
+        return estimate_cm(set(protected) | {g})[a:b + 1].max()
+
+    best = min(range(a + 1, b), key=worst)
+    assert best != f and worst(best) < worst(f)  # the greedy place is not the best
+    reduction.slide(np.inf)
+    assert set(reduction.frames) - set(protected) == {best}
+    np.testing.assert_allclose(reduction.errors_cm, estimate_cm(reduction.frames), atol=1e-9)
+
+
 def test_pruning_drops_what_the_bound_does_not_need():
     reduction = arm()
     reduction.grow_to(12)
@@ -434,6 +460,18 @@ def test_measured_errors_where_no_channel_can_take_a_key_keep_the_frame():
     assert reduction.fix(measured, 1.0) is True  # no kept frame inside the ends' segment
     assert reduction.frames == [0, 40, T - 1]
     check_consistent(reduction)
+
+
+def test_measured_errors_no_channel_explains_keep_the_frame():
+    """Where the host plays an error that no channel deviates for, no key can help: the frame
+    is kept."""
+    frames = [0, 30, 60, 90, T - 1]
+    reduction = arm(values=np.zeros((T, 7)), frames=frames)
+    reduction.thin(1000.0)
+    measured = np.zeros((T, N_JOINTS))
+    measured[35, 3] = 1.0
+    assert reduction.fix(measured, 0.5) is True
+    assert reduction.frames == sorted(frames + [35])
 
 
 def test_measured_errors_on_fully_keyed_frames_cannot_be_fixed():
