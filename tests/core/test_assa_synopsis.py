@@ -88,12 +88,13 @@ def test_landmark_mds_of_one_repeated_point_is_zero():
 
 def test_unit_radius_centres_and_scales():
     rng = np.random.default_rng(6)
-    points = rng.normal(size=(50, 3)) * 7.0 + 5.0
-    scaled = unit_radius(points)
-    np.testing.assert_allclose(scaled.mean(axis=0), 0.0, atol=1e-12)
-    assert np.sqrt(np.mean(np.sum(scaled ** 2, axis=1))) == pytest.approx(1.0)
-    np.testing.assert_allclose(scaled * np.sqrt(np.mean(np.sum((points - points.mean(0)) ** 2, 1))),
-                               points - points.mean(axis=0))
+    for size in (7.0, 0.01):  # spread wider and narrower than 1
+        points = rng.normal(size=(50, 3)) * size + 5.0
+        scaled = unit_radius(points)
+        np.testing.assert_allclose(scaled.mean(axis=0), 0.0, atol=1e-12)
+        assert np.sqrt(np.mean(np.sum(scaled ** 2, axis=1))) == pytest.approx(1.0)
+        radius = np.sqrt(np.mean(np.sum((points - points.mean(0)) ** 2, 1)))
+        np.testing.assert_allclose(scaled * radius, points - points.mean(axis=0), atol=1e-12)
     assert np.all(unit_radius(np.tile([2.0, 3.0], (5, 1))) == 0.0)  # one point stays put, centred
 
 
