@@ -71,9 +71,12 @@ def test_landmark_mds_triangulates_from_evenly_spaced_landmarks():
         same_up_to_sign(landmark_mds(points, n_landmarks, 3), landmark_reference(points, n_landmarks, 3))
 
 
-def test_landmark_mds_of_low_rank_points_keeps_distances_and_zeroes_the_rest():
+@pytest.mark.filterwarnings("error::DeprecationWarning")
+@pytest.mark.parametrize("spread", [1.0, 1e-3])  # the second direction as wide, or far narrower
+def test_landmark_mds_of_low_rank_points_keeps_distances_and_zeroes_the_rest(spread):
+    """Rank 2: two directions kept; the others are rounding noise, zero rather than amplified."""
     rng = np.random.default_rng(0)
-    points = rng.normal(size=(80, 2)) @ rng.normal(size=(2, 9)) + rng.normal(size=9)
+    points = rng.normal(size=(80, 2)) * [1.0, spread] @ rng.normal(size=(2, 9)) + rng.normal(size=9)
     for n_landmarks in (80, 12):
         embedded = landmark_mds(points, n_landmarks, 4)
         assert embedded.shape == (80, 4)
@@ -157,6 +160,11 @@ def test_select_poses_stops_at_the_threshold_and_picks_above_it():
     assert frames == [5, 20] and scores == [3.0, 2.0]  # 1.0 is not above the threshold 1.0
     assert select_poses(curve, average.copy(), 1, 1, 0.99, 0)[0] == [5, 20, 33]
     assert select_poses(curve, average.copy(), 1, 1, 0.5, 2)[0] == [5, 20]
+    # no gap: the frames beside a pick, bent away from the average, are picked in turn
+    frames, scores = select_poses(curve, average.copy(), 1, 0, 0.9, 0)
+    expected, expected_scores = plain_select(curve, average.copy(), 1, 0, 0.9)
+    assert frames == expected and len(frames) > 3
+    np.testing.assert_allclose(scores, expected_scores)
     near = np.zeros((40, 1))
     near[[10, 13], 0] = [2.0, 1.5]
     assert select_poses(near, average.copy(), 1, 3, 0.0, 0)[0] == [10]  # 13 is within the gap
