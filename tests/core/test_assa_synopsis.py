@@ -130,14 +130,15 @@ def plain_select(curve, average, width, gap, threshold, max_keys=0):
     return frames, scores
 
 
-@pytest.mark.parametrize("width, gap, block", [(5, 2, 16), (3, 12, 7), (40, 0, 16), (2, 30, 1024)])
+@pytest.mark.parametrize("width, gap, block", [(5, 2, 16), (3, 12, 7), (40, 0, 16), (2, 30, 1024), (3, 5, 1)])
 def test_select_poses_is_the_plain_iteration(monkeypatch, width, gap, block):
     monkeypatch.setattr(assa, "PICK_BLOCK", block)  # block borders inside and outside each bump
     rng = np.random.default_rng(width + gap)
     curve = np.cumsum(rng.normal(size=(300, 3)), axis=0)
     average = curve + rng.normal(scale=0.5, size=curve.shape)
     expected, expected_scores = plain_select(curve, average.copy(), width, gap, 0.3)
-    frames, scores = select_poses(curve, average.copy(), width, gap, 0.3, 0)
+    # room for one pick more than expected: a wrong search fails here rather than never ending
+    frames, scores = select_poses(curve, average.copy(), width, gap, 0.3, len(expected) + 1)
     assert frames == expected and len(frames) > 5
     np.testing.assert_allclose(scores, expected_scores, rtol=1e-12)
     assert select_poses(curve, average.copy(), width, gap, 0.3, 7)[0] == expected[:7]
