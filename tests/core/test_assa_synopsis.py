@@ -183,15 +183,15 @@ def test_the_detector_finds_the_key_poses_of_a_short_motion():
 
 def test_the_reported_curve_is_the_distance_to_the_smoothed_curve():
     """The curve is |C - A| with A three passes of a `window` moving average of C; the threshold
-    is `stop` of its largest value; each score is the distance when its frame was picked, the
-    first the largest of all."""
+    is `stop` of its largest value; every score is above it, and the first pick, the frame of
+    largest distance, is scored with that distance."""
     motion, _ = short_motion()  # standing along +Z: detect does not turn it
     detector = get_detector("assa", window=0.4, stop=0.5)
     result = detector.detect(motion)
     curve = detector.motion_curve(motion, map_motion(motion).points)
     average = curve
     for _ in range(3):
-        average = moving_average(average, 12)
+        average = moving_average(average, int(round(0.4 * FPS)))
     first = np.linalg.norm(curve - average, axis=1)
     np.testing.assert_allclose(result.curve, first, atol=1e-9)
     assert result.threshold == pytest.approx(0.5 * first.max())
