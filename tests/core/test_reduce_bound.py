@@ -163,23 +163,27 @@ def estimate_cm(frames):
     return np.abs(curves - VALUES) * SENSITIVITY @ INFLUENCE.T * 100.0
 
 
-@pytest.mark.parametrize("spacing", [3, 6])
-def test_sliding_puts_a_frame_where_its_stretches_err_least(spacing):
-    """Between key poses `spacing` frames apart, the one frame added moves to the place (any
-    between its neighbours) of least worst error over its two stretches, if that is lower."""
+@pytest.mark.parametrize("spacing, added", [(3, 1), (6, 1), (6, 5)])
+def test_sliding_puts_frames_where_their_stretches_err_least(spacing, added):
+    """Between key poses `spacing` frames apart, each frame added (one a stretch) moves to the
+    place (any between its neighbours) of least worst error over its two stretches, if that is
+    lower than where it is."""
     protected = list(range(0, T, spacing))
     reduction = Reduction(VALUES, None, protected, SENSITIVITY, INFLUENCE)
-    reduction.grow_to(len(protected) + 1)
-    (f,) = set(reduction.frames) - set(protected)
-    a, b = f - f % spacing, f - f % spacing + spacing
+    reduction.grow_to(len(protected) + added)
+    greedy = sorted(set(reduction.frames) - set(protected))
+    expected = set()
+    for f in greedy:
+        a = f - f % spacing
 
-    def worst(g):
-        return estimate_cm(set(protected) | {g})[a:b + 1].max()
+        def worst(g, a=a):
+            return estimate_cm(set(protected) | {g})[a:a + spacing + 1].max()
 
-    best = min(range(a + 1, b), key=worst)
-    assert best != f and worst(best) < worst(f)  # the greedy place is not the best
+        best = min(range(a + 1, a + spacing), key=worst)
+        expected.add(best if worst(best) < worst(f) else f)
+    assert len(expected - set(greedy)) >= min(added, 3)  # the greedy places are not the best
     reduction.slide(np.inf)
-    assert set(reduction.frames) - set(protected) == {best}
+    assert set(reduction.frames) - set(protected) == expected
     np.testing.assert_allclose(reduction.errors_cm, estimate_cm(reduction.frames), atol=1e-9)
 
 
@@ -472,6 +476,17 @@ def test_measured_errors_no_channel_explains_keep_the_frame():
     measured[35, 3] = 1.0
     assert reduction.fix(measured, 0.5) is True
     assert reduction.frames == sorted(frames + [35])
+
+
+def test_thinning_keeps_no_frame_where_no_key_can_help():
+    """An error no channel explains (the original 1 cm off a still pose between kept frames):
+    thinning says the bound is not met and keeps no frame for it; `fix` would."""
+    frames = [0, 30, 60, 90, T - 1]
+    original = pose(np.zeros((T, 7)))
+    original[35, 3, 2] += 0.01
+    reduction = arm(values=np.zeros((T, 7)), frames=frames, original=original)
+    assert reduction.thin(1000.0, 0.5) is False
+    assert reduction.frames == frames
 
 
 def test_measured_errors_on_fully_keyed_frames_cannot_be_fixed():
