@@ -79,9 +79,10 @@ def run_module(module, workers, python):
     work.mkdir(parents=True)
     shutil.copytree(REPO / "core", work / "core", ignore=shutil.ignore_patterns("__pycache__"))
     shutil.copytree(REPO / "tests" / "core", work / "tests" / "core", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(REPO / "tests" / "data", work / "tests" / "data")  # the small real clips the tests read
     tests = test_files(MODULES[module])
     (work / "pyproject.toml").write_text(config(module, tests))
-    env = dict(os.environ, KEYPOSE_THREADS="1")  # the tests read the small clips of tests/data
+    env = dict(os.environ, KEYPOSE_THREADS="1")
     with open(work / "mutmut.log", "w") as log:
         subprocess.run([python, "-m", "mutmut", "run", "--max-children", str(workers)],
                        cwd=work, env=env, stdout=log, stderr=subprocess.STDOUT, check=False)
