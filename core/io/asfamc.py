@@ -175,12 +175,11 @@ def _bulk_values(data, start, skeleton):
     frame is one row of numbers for np.loadtxt: the frame number, then the bones' values.
     """
     layout, frame_bytes = _first_frame_layout(data, start, skeleton)
-    end = text_end(data, start)
-    if layout is None or end <= start:
+    end = text_end(data, start)  # past start: data[start:] opens with a frame number
+    if layout is None:
         return None
     per_frame = 1 + len(layout)
-    lacks_line_end = data[end - 1] != ord("\n")
-    n_lines = data.count(b"\n", start, end) + lacks_line_end
+    n_lines = data.count(b"\n", start, end) + 1  # data[:end] ends in its last line, not a line end
     if n_lines % per_frame:
         return None
     names = [np.frombuffer(raw, np.uint8) for _, raw, _ in layout]
@@ -190,7 +189,7 @@ def _bulk_values(data, start, skeleton):
     done, first_frame = 0, None
     while done < len(values):
         chunk_end = line_end(data, start + chunk_bytes, end)
-        added = chunk_end == end and lacks_line_end  # the line end the file lacks
+        added = chunk_end == end  # room for the last line's end
         text = np.empty(chunk_end - start + added, np.uint8)
         text[:chunk_end - start] = np.frombuffer(data, np.uint8, chunk_end - start, start)
         text[-1] = ord("\n")
