@@ -69,6 +69,7 @@ NOT_BVH = "HIERARCHIES of bones, written by a tool we do not know"
     (edited({12: "Offset 0 -1 0 0"}), 12, "OFFSET needs 3 numbers, found 4"),  # keywords in any case
     (edited({8: "OFFSET 0 one 0"}), 8, "'one' is not a number"),
     (edited({10: "Foo bar baz"}), 10, "unexpected 'Foo bar baz' in the hierarchy"),
+    (edited({10: AFTER_ROOT[2:]}), 10, f"unexpected {AFTER_ROOT[2:42]!r} in the hierarchy"),
     (edited({2: "}"}), 2, "unexpected '}' in the hierarchy"),
     (edited({6: "JOINT {"}), 6, "JOINT without a name"),
     (edited({6: "ROOT Knee"}), 6, "a ROOT cannot be inside a joint"),
@@ -83,6 +84,7 @@ NOT_BVH = "HIERARCHIES of bones, written by a tool we do not know"
     ("\n".join(GOOD[:15]) + "\n", 15, "no MOTION section after the hierarchy (truncated file?)"),
     (edited({1: NOT_BVH}), 1, f"not a BVH file: it must start with HIERARCHY, not {NOT_BVH[:40]!r}"),
     ("\n".join(GOOD[15:]) + "\n", 1, "not a BVH file: it must start with HIERARCHY, not ''"),
+    ("\n\n" + "\n".join(GOOD[1:]) + "\n", 3, "not a BVH file: it must start with HIERARCHY, not 'ROOT Hips'"),
 ])
 def test_a_bad_hierarchy_gives_its_error_and_line(tmp_path, text, line, reason):
     path = write(tmp_path, text)
