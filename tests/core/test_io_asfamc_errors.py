@@ -56,7 +56,8 @@ def failure(asf, path):
      "bad frame number '1234567890123': expected a whole number"),
     (amc(THREE).replace("\r\n3\r\n", "\r\n5\r\n"), 12, 5, "frames 3-4 missing: frame 2 is followed by frame 5"),
     (amc(THREE).replace("\r\n3\r\n", "\r\n2\r\n"), 12, 2, "frame 2 appears twice"),
-    # the last frame, checked after the loop over lines
+    # the last frame, checked after the loop over lines; a file cut short in its last line
+    (amc(THREE).replace("arm 20\n", "a\n"), 15, 3, "bone 'a' is not in skeleton.asf"),
     (with_frame(3, {"root": (0,) * 6, "up": (0, 0, 0)}), 12, 3, "bone 'arm' is missing from this frame"),
 ])
 def test_a_bad_frame_gives_its_error_file_line_and_frame(tmp_path, text, line, frame_number, reason):
