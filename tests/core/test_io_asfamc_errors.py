@@ -3,6 +3,7 @@ frame, which decides the bulk layout, as in later ones), its header (angle unit,
 what both readers pass on: units given by hand, their notes, their source."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -39,10 +40,13 @@ def failure(asf, path):
 
 
 @pytest.mark.parametrize("text, line, frame_number, reason", [
-    # the first frame
+    # the first frame, alone or with every frame laid out as it (the bulk layout: it must refuse it)
     (with_frame(1, {"root": (0,) * 6, "up": (0, 0, 0)}), 4, 1, "bone 'arm' is missing from this frame"),
+    (amc([{"root": (0,) * 6, "up": (0, 0, 0)}] * 3), 4, 1, "bone 'arm' is missing from this frame"),
     (with_frame(1, {**frame(), "arm": (1, 2)}), 7, 1, "bone 'arm' has 2 values, its dofs (rx) need 1"),
+    (amc([{**frame(), "arm": (1, 2)}] * 3), 7, 1, "bone 'arm' has 2 values, its dofs (rx) need 1"),
     (amc(THREE).replace("arm 0\r\n2", "arm 0\r\nup 1 2 3\r\n2"), 8, 1, "bone 'up' appears twice in this frame"),
+    (re.sub(r"(arm \d+)", r"\1\r\nup 1 2 3", amc(THREE)), 8, 1, "bone 'up' appears twice in this frame"),
     # a later frame
     (amc(THREE).replace("arm 10\r\n", "arm 10\r\nup 1 2 3\r\n"), 12, 2, "bone 'up' appears twice in this frame"),
     (with_frame(2, {**frame(), "hand": (1,)}), 12, 2, "bone 'hand' has 1 values, its dofs (none) need 0"),
@@ -69,7 +73,7 @@ def test_a_bad_frame_gives_its_error_file_line_and_frame(tmp_path, text, line, f
 
 
 def test_lines_are_counted_from_a_blank_first_line(tmp_path):
-    asf, path = write(tmp_path, "\r\n" + with_frame(2, {**frame(), "up": (1, 2)}))
+    asf, path = write(tmp_path, "\n" + with_frame(2, {**frame(), "up": (1, 2)}))
     assert failure(asf, path).line == 11
 
 

@@ -64,7 +64,7 @@ def test_the_bulk_parse_gives_the_same_numbers_in_any_chunks(tmp_path, monkeypat
 
 
 def test_the_line_parse_gives_the_same_numbers_in_any_blocks_of_frames(tmp_path, monkeypatch):
-    shuffled = [dict(reversed(f.items())) for f in FRAMES]  # not the bulk layout
+    shuffled = [dict(reversed(f.items())) if k % 2 else f for k, f in enumerate(FRAMES)]  # not one layout
     asf, path = write(tmp_path, amc(shuffled))
     monkeypatch.setattr(asfamc, "CHUNK_FRAMES", 2)  # blocks of 2, 2 and 1 frames
     np.testing.assert_array_equal(asfamc._Amc(path, read_asf(asf)).values(), WRITTEN)
