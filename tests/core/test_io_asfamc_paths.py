@@ -77,50 +77,14 @@ def test_a_blank_line_between_frames_is_skipped(tmp_path):
     assert read_asf_amc(asf, path).n_frames == 5
 
 
-TWO_ARMS = """:version 1.10
-:name two arms
-:units
-  length 1
-  angle deg
-:root
-   order TX TY TZ RX RY RZ
-   axis XYZ
-   position 0 0 0
-   orientation 0 0 0
-:bonedata
-  begin
-     name larm
-     direction 1 0 0
-     length 1
-     axis 0 0 0 XYZ
-     dof rz
-  end
-  begin
-     name rarm
-     direction -1 0 0
-     length 1
-     axis 0 0 0 XYZ
-     dof rz
-  end
-  begin
-     name lhand
-     direction 1 0 0
-     length 1
-     axis 0 0 0 XYZ
-  end
-  begin
-     name rhand
-     direction -1 0 0
-     length 1
-     axis 0 0 0 XYZ
-  end
-:hierarchy
-  begin
-    root larm rarm
-    larm lhand
-    rarm rhand
-  end
-"""
+def bone(name, direction, dof=""):
+    return f"begin\nname {name}\ndirection {direction}\nlength 1\naxis 0 0 0 XYZ\n{dof}end\n"
+
+
+TWO_ARMS = (ASF.split(":bonedata")[0].format(length=1, angle="deg", root_order=ROOT_ORDER) + ":bonedata\n"
+            + bone("larm", "1 0 0", "dof rz\n") + bone("rarm", "-1 0 0", "dof rz\n")
+            + bone("lhand", "1 0 0") + bone("rhand", "-1 0 0")
+            + ":hierarchy\nbegin\nroot larm rarm\nlarm lhand\nrarm rhand\nend\n")
 
 
 def test_bones_are_read_by_name_when_a_later_frame_lists_them_in_another_order(tmp_path):
