@@ -13,6 +13,7 @@ import pytest
 
 from core import pool
 from core.__main__ import main
+from core.progress import Progress
 
 REPO = Path(__file__).resolve().parents[2]
 BAD = "HIERARCH\nROOT x\n"
@@ -102,6 +103,22 @@ def test_a_dask_cluster_gives_what_one_after_another_gives(clips, cluster, capsy
     assert f"error: {clips[2]}:1: not a BVH file" in spread.err and "4 done, 1 failed" in spread.err
 
 
+class LoadsNowhere:
+    """A task that no worker can load (as where Keypose is not installed)."""
+
+    def __reduce__(self):
+        return _cannot_load, ()
+
+
+def _cannot_load():
+    raise ImportError("no module named 'keypose' here")
+
+
+def test_a_task_the_workers_cannot_load_is_each_items_error(cluster):
+    results = pool.run(LoadsNowhere(), ["a", "b", "c"], scheduler=cluster, errors=False)
+    assert results == [(None, "ImportError: no module named 'keypose' here")] * 3
+
+
 def test_without_dask_the_scheduler_says_how_to_install_it(clips, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "distributed", None)  # as if it were not installed
     assert main(["detect", *clips, "--scheduler", "tcp://127.0.0.1:1"]) == 2
@@ -170,7 +187,7 @@ def test_progress_bar_counts_files_failures_and_time_left():
             pass
 
     screen = Terminal()
-    progress = pool.Progress(4, stream=screen)
+    progress = Progress(4, stream=screen)
     progress.step()
     progress.step("a.bvh: broken")
     assert screen.text.endswith("\r[###############...............] 2/4 files, 1 failed, 0:00 left ")
