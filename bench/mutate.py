@@ -84,7 +84,7 @@ def run_module(module, workers, python):
     shutil.copytree(REPO / "bench", work / "bench", ignore=shutil.ignore_patterns("__pycache__"))  # reference oracles
     tests = test_files(MODULES[module])
     (work / "pyproject.toml").write_text(config(module, tests))
-    # the tests read the small clips of tests/data; one BLAS thread too: on a busy machine threads
+    # one array thread, and one BLAS thread: on a busy machine threads
     # made each small eigendecomposition of the tests several times slower
     env = dict(os.environ, KEYPOSE_THREADS="1", OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
     with open(work / "mutmut.log", "w") as log:
