@@ -9,9 +9,11 @@ Run with a Python that has the `bpy` module and dask[distributed]. Each command 
 runs it, a fresh process timed from start to end (worker start-up included), the three ways side
 by side in every round; the best round of each counts. The CPU seconds of --jobs 1 and 2 (the
 command and its workers) show what starting the workers costs, whatever else loads the machine.
-The cluster is started before the timing, as a cluster already runs. The batch job marks and
-reduces each take (--markers --reduce), the extension installed into a throw-away Blender user
-folder, as the tests do. Prints a table; exits 1 if a target is missed.
+The cluster is started before the timing, as a cluster already runs. The ceiling column is what
+two CPUs give at the moment: the takes split in two halves, each a --jobs 1 run, both at once
+(on this shared machine two busy processes sometimes each run far slower than one alone). The
+batch job marks and reduces each take (--markers --reduce), the extension installed into a
+throw-away Blender user folder, as the tests do. Prints a table; exits 1 if a target is missed.
 """
 
 import argparse
@@ -54,6 +56,15 @@ def timed(command):
     return seconds, after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime, done.stdout
 
 
+def timed_together(commands):
+    """Wall seconds of the commands run at once, until the last ends."""
+    start = time.perf_counter()
+    jobs = [subprocess.Popen(c, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=REPO) for c in commands]
+    if any(job.wait() != 0 for job in jobs):
+        sys.exit(f"bench: {' '.join(commands[0][:4])} ... failed")
+    return time.perf_counter() - start
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--clips", type=int, help="takes for python -m core detect (default: all, 127)")
@@ -68,37 +79,47 @@ def main():
         sys.exit(f"bench: {len(takes)} HDM05 takes in {mocap_root() / 'hdm05'}, fewer than asked for")
     os.environ["BLENDER_USER_RESOURCES"] = install_extension()  # for the cluster's workers too
     sys.path.insert(0, str(REPO))  # the cluster's workers import `core`, as in the folder a user runs it
-    detect = [sys.executable, "-m", "core", "detect", *takes[:args.clips], "--json"]
-    batch = [sys.executable, str(REPO / "keypose_addon" / "batch.py"), "--",
-             *[a for take in takes[:args.batch_clips] for a in ("--input", take)], "--markers", "--reduce"]
-    rows = {"python -m core detect": (detect, args.clips), "batch job": (batch, args.batch_clips)}
+    def detect(chosen):
+        return [sys.executable, "-m", "core", "detect", *chosen, "--json"]
+
+    def batch(chosen):
+        return [sys.executable, str(REPO / "keypose_addon" / "batch.py"), "--",
+                *[a for take in chosen for a in ("--input", take)], "--markers", "--reduce"]
+
+    rows = {"python -m core detect": (detect, takes[:args.clips]), "batch job": (batch, takes[:args.batch_clips])}
     best = {}
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                                   dashboard_address=None) as cluster:
         ways = {"jobs 1": ["--jobs", "1"], "jobs 2": ["--jobs", "2"],
                 "dask": ["--scheduler", cluster.scheduler_address]}
         for round_ in range(args.rounds):
-            for name, (command, _n) in rows.items():
+            for name, (build, chosen) in rows.items():
                 outputs = set()
                 for way, extra in list(ways.items())[::1 if round_ % 2 == 0 else -1]:  # order alternated
-                    seconds, cpu, out = timed(command + extra)
+                    seconds, cpu, out = timed(build(chosen) + extra)
                     outputs.add(out)
                     if seconds < best.get((name, way), (float("inf"),))[0]:
                         best[name, way] = seconds, cpu
                     print(f"round {round_ + 1}: {name}, {way}: {seconds:.1f} s ({cpu:.1f} CPU s)", file=sys.stderr)
+                # what two CPUs give at this moment: two independent --jobs 1 runs of half the takes at once
+                seconds = timed_together([build(chosen[0::2]) + ["--jobs", "1"], build(chosen[1::2]) + ["--jobs", "1"]])
+                best[name, "halves"] = min(seconds, best.get((name, "halves"), float("inf")))
+                print(f"round {round_ + 1}: {name}, two halves at once: {seconds:.1f} s", file=sys.stderr)
                 if name == "python -m core detect":  # the same key poses every way (less the timings)
                     assert len({"".join(line.split('"seconds"')[0] for line in out.splitlines())
                                 for out in outputs}) == 1
     missed = False
     print(f"{'':<22} {'takes':>5} {'--jobs 1':>9} {'--jobs 2':>9} {'speed-up':>8} {'Dask x2':>8} {'speed-up':>8}"
-          f"   CPU s --jobs 1 / 2")
-    for name, (_command, n) in rows.items():
+          f" {'halves':>7} {'ceiling':>7}   CPU s --jobs 1 / 2")
+    for name, (_build, chosen) in rows.items():
         (one, cpu1), (two, cpu2), (dask, _) = (best[name, way] for way in ways)
+        halves = best[name, "halves"]
         missed |= one / two < TARGET_JOBS or one / dask < TARGET_DASK
-        print(f"{name:<22} {n:>5} {one:>8.1f}s {two:>8.1f}s {one / two:>7.2f}x {dask:>7.1f}s {one / dask:>7.2f}x"
-              f"   {cpu1:6.1f} / {cpu2:.1f}")
+        print(f"{name:<22} {len(chosen):>5} {one:>8.1f}s {two:>8.1f}s {one / two:>7.2f}x {dask:>7.1f}s "
+              f"{one / dask:>7.2f}x {halves:>6.1f}s {one / halves:>6.2f}x   {cpu1:6.1f} / {cpu2:.1f}")
     print(f"(targets: --jobs 2 {TARGET_JOBS}x, Dask {TARGET_DASK}x; best of {args.rounds} rounds; "
-          f"{os.cpu_count()} CPUs; load average {os.getloadavg()[0]:.1f})")
+          f"{os.cpu_count()} CPUs; load average {os.getloadavg()[0]:.1f}; ceiling: --jobs 1 against its takes "
+          "split in two independent --jobs 1 runs at once, what the two CPUs give at the time)")
     return 1 if missed else 0
 
 
