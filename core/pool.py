@@ -124,6 +124,8 @@ def _shared(task, items, jobs, helper_outcome, stop):
     pending, done = collections.deque(enumerate(items)), queue.SimpleQueue()
 
     def helper():
+        if hasattr(signal, "pthread_sigmask"):  # Ctrl-C to the main thread, to end a read it waits in
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         while True:
             try:
                 index, item = pending.popleft()
