@@ -35,7 +35,7 @@ EQUIVALENT = REPO / "bench" / "mutants_equivalent.txt"
 MODULES = {
     "core/metrics.py": ["test_metrics_*.py", "test_foundation.py"],
     "core/peaks.py": ["test_peaks*.py", "test_semantic.py"],
-    "core/detectors/base.py": ["test_detector_base*.py", "test_foundation.py"],
+    "core/detectors/base.py": ["test_detector_base*.py", "test_foundation.py", "test_rigs_edge.py", "test_trust.py"],
     "core/detectors/energy.py": ["test_energy*.py", "test_foundation.py"],
     "core/detectors/semantic.py": ["test_semantic*.py", "test_foundation.py"],
     "core/detectors/uniform.py": ["test_uniform*.py", "test_foundation.py"],
