@@ -71,9 +71,6 @@ def run(task, items, jobs=None, scheduler=None, what="files", then=None, errors=
     except BaseException:
         progress.stream.write("\n" if progress.live else "")
         raise
-    finally:
-        if isinstance(task, Servers):
-            task.close()
     progress.finish()
     return results
 
@@ -89,8 +86,8 @@ def _remembering_ctrl_c():
         seen.append(signum)
         signal.default_int_handler(signum, frame)
 
-    own = threading.current_thread() is threading.main_thread()
-    if own and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+    if threading.current_thread() is threading.main_thread() and \
+            signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, remember)
         try:
             yield lambda: bool(seen)
