@@ -117,7 +117,8 @@ def _shared(task, items, jobs, helper_outcome, stop):
     """(index, outcome) of every item as it is done, by `jobs` processes: this one (`task` here)
     and jobs - 1 workers, each fed by a thread of its own (`helper_outcome(item)` there). All take
     the items in turn from one queue, so none waits while an item does, this one included, which
-    works from the start while the workers start. `stop(kill)` ends the workers."""
+    works from the start while the workers start; a worker that cannot start leaves its items to
+    the others. `stop(kill)` ends the workers."""
     pending, done = collections.deque(enumerate(items)), queue.SimpleQueue()
 
     def helper():
@@ -128,7 +129,15 @@ def _shared(task, items, jobs, helper_outcome, stop):
                 index, item = pending.popleft()
             except IndexError:
                 return
-            done.put((index, helper_outcome(item)))
+            try:
+                outcome = helper_outcome(item)
+            except Exception as error:  # its worker cannot start: the item goes back, the others go on
+                pending.appendleft((index, item))
+                print(f"keypose: a worker process could not start ({describe(error)}); going on without it",
+                      file=sys.stderr, flush=True)
+                done.put(None)  # wakes this process, should it wait for that item
+                return
+            done.put((index, outcome))
 
     helpers = [threading.Thread(target=helper, name="keypose-worker", daemon=True) for _ in range(jobs - 1)]
     finished = False
@@ -136,16 +145,20 @@ def _shared(task, items, jobs, helper_outcome, stop):
         with one_thread():  # for this process's array work, and inherited by the workers it starts
             for thread in helpers:
                 thread.start()
-            for _ in items:
+            left = len(items)
+            while left:
                 if done.empty() and pending:
                     try:
                         index, item = pending.popleft()
                     except IndexError:  # a helper took the last one meanwhile
-                        yield done.get()
-                    else:
-                        yield index, _attempt(task, item)
+                        continue
+                    outcome = index, _attempt(task, item)
                 else:
-                    yield done.get()
+                    outcome = done.get()
+                    if outcome is None:  # a helper gave its item back
+                        continue
+                left -= 1
+                yield outcome
         finished = True
     finally:
         pending.clear()
@@ -160,7 +173,11 @@ def _processes(task, items, jobs):
 
 
 def _servers(servers, items, jobs):
-    return _shared(servers.here, items, jobs, functools.partial(_attempt, servers), servers.close)
+    def outcome(request):
+        servers.worker()  # one that cannot start raises here, not as the request's error
+        return _attempt(servers, request)
+
+    return _shared(servers.here, items, jobs, outcome, servers.close)
 
 
 class Spawned:
@@ -289,9 +306,7 @@ class Servers:
         self.__init__(state["argv"])
 
     def __call__(self, request):
-        worker = getattr(self._local, "worker", None)
-        if worker is None:
-            worker = self._start()
+        worker = self.worker()
         with contextlib.suppress(OSError):  # a worker that is gone: its end of file, below
             worker.stdin.write(json.dumps(request) + "\n")
             worker.stdin.flush()
@@ -301,6 +316,10 @@ class Servers:
                 return json.loads(reply)
         self._local.worker = None
         raise RuntimeError(f"the worker process stopped (status {worker.wait()}) before it replied")
+
+    def worker(self):
+        """This thread's worker process, started if it has none."""
+        return getattr(self._local, "worker", None) or self._start()
 
     def _start(self):
         argv = [self.argv[0] or sys.executable] + self.argv[1:]

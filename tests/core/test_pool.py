@@ -5,6 +5,7 @@ import functools
 import multiprocessing
 import os
 import signal
+import threading
 import time
 
 import pytest
@@ -73,3 +74,45 @@ def test_a_ctrl_c_that_a_task_swallows_still_stops_the_run():
 def with_flag(task, tmp_path):
     """`task` with its flag file bound, picklable for a spawned worker."""
     return functools.partial(task, str(tmp_path / "a-worker-did-one"))
+
+
+def test_a_worker_command_that_cannot_start_leaves_every_item_to_this_process(tmp_path, capfd):
+    missing = str(tmp_path / "no-such-blender")
+    def here(item):
+        time.sleep(0.1)  # long enough for both helpers to take an item
+        return "here", item
+
+    servers = pool.Servers([missing, "--serve"], here=here)
+    results = _within(60, lambda: pool.run(servers, range(6), jobs=3, errors=False))
+    assert results == [(("here", item), None) for item in range(6)]
+    warnings = [line for line in capfd.readouterr().err.splitlines() if "could not start" in line]
+    assert 1 <= len(warnings) <= 2  # one for each worker that could not start, naming why
+    assert all(missing in line for line in warnings)
+
+
+def test_a_worker_that_cannot_start_while_this_process_waits_still_ends_the_run():
+    """This process is waiting for the helper's item when the helper gives it back."""
+    taken = threading.Event()
+
+    def cannot_start(item):
+        taken.set()
+        time.sleep(0.2)  # this process meanwhile finds the queue empty and waits
+        raise OSError(24, "Too many open files")
+
+    def here(item):
+        taken.wait(10)
+        return item
+
+    stopped = []
+    source = pool._shared(here, [0, 1], 2, cannot_start, lambda kill: stopped.append(kill))
+    assert sorted(_within(10, lambda: list(source))) == [(0, (0, None)), (1, (1, None))]
+    assert stopped == [False]
+
+
+def _within(seconds, make):
+    results = []
+    thread = threading.Thread(target=lambda: results.append(make()), daemon=True)
+    thread.start()
+    thread.join(seconds)
+    assert results, f"did not return within {seconds} s"
+    return results[0]
