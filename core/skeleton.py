@@ -45,6 +45,7 @@ SYNONYMS = {
 # chains: a point must be a descendant of the point before it
 LIMB_CHAINS = (("shoulder", "elbow", "hand"), ("hip", "knee", "foot", "toe"))
 
+_CENTRE_STEMS = frozenset(stem for point in CENTRE_POINTS for stem in SYNONYMS[point])
 _NAMESPACE = re.compile(r"^.*[:|]")
 _PREFIX = re.compile(r"^(def|org|mch|cc_base|bip\d*|b|j|jnt|bn|valvebiped\.bip01|skeleton|c)[-_ .]", re.I)
 _SIDE_WORD = re.compile(r"(?:^|[-_ .])(left|right|l|r|gauche|droite|g|d|izquierd[oa]|izq|derech[oa]|der"
@@ -82,6 +83,8 @@ def parse_bone_name(name):
         if stripped == base or not stripped:
             break
         base = stripped
+    if _stem(base) in _CENTRE_STEMS:  # ROOT, HIPS: a centre bone, whatever its first letter
+        return "", _stem(base)
     for pattern in (_SIDE_KANJI, _SIDE_WORD, _SIDE_START, _SIDE_END):
         m = pattern.search(base)
         if m:
@@ -91,9 +94,10 @@ def parse_bone_name(name):
             rest = base[: m.start(group)] + base[m.end(group):]
             return side, _stem(_TRAILING_NUMBER.sub("", rest) or rest)
     low = _stem(base)
-    # lower-case ASF style (lhumerus, rtibia): a side only if the rest is a limb stem
-    if len(low) > 2 and low[0] in "lr" and _is_limb_stem(low[1:]):
-        return low[0], low[1:]
+    # no case or separator marks the side (lhumerus, Rightarm): a side only if the rest is a limb stem
+    for word in ("left", "right", "l", "r"):
+        if low.startswith(word) and _is_limb_stem(low[len(word):]):
+            return word[0], low[len(word):]
     return "", low
 
 

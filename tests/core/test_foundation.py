@@ -64,6 +64,16 @@ def test_parse_bone_name_sides():
     assert parse_bone_name("root") == ("", "root")
 
 
+@pytest.mark.parametrize("name, parsed", [
+    ("ROOT", ("", "root")), ("HIPS", ("", "hips")), ("Rib", ("", "rib")),  # an R or L that is no side
+    ("RHand", ("r", "hand")), ("LHIPJOINT", ("l", "hipjoint")), ("LFOOT", ("l", "foot")),
+    ("Rightarm", ("r", "arm")), ("leftupleg", ("l", "upleg")), ("rtibia", ("r", "tibia")),
+    ("Leg", ("", "leg")), ("Lowerback", ("", "lowerback")), ("Rightpocket", ("", "rightpocket")),
+])
+def test_a_side_only_where_the_name_marks_one(name, parsed):
+    assert parse_bone_name(name) == parsed
+
+
 @pytest.mark.parametrize("convention", sorted(CONVENTIONS))
 def test_mapping_of_common_rigs(convention):
     names = CONVENTIONS[convention]
