@@ -7,9 +7,9 @@ so this one works while they start. The CLI's tasks are picklable functions, run
 worker processes (`Spawned`: the standard library's way, the same on every platform). The batch
 job's task is `Servers`: a long-lived worker process (a Blender) that answers one request line
 with one reply line (`serve` is its other end), so a worker starts once, not once a file. With a
-scheduler address each item is one Dask task (Dask is imported only then). Ctrl-C terminates the
-workers; the callers write their outputs only at the end, whole (`replacing`), so an interrupted
-run leaves no half-written file.
+scheduler address the items are Dask tasks, small files a few to a task (Dask is imported only
+then). Ctrl-C terminates the workers; the callers write their outputs only at the end, whole
+(`replacing`), so an interrupted run leaves no half-written file.
 """
 
 import collections
@@ -33,6 +33,8 @@ from .threads import THREADS_VARIABLE, cpu_count, one_thread
 DASK_HINT = 'pip install "dask[distributed]"'
 MARKER = "\x1ekeypose-reply\x1e"  # starts a reply on a worker's stdout, among whatever else it prints
 PLUGIN = "keypose-servers"
+TASK_BYTES = 1 << 20  # of mocap text, 0.1-0.2 s to read and detect: a Dask task's worth
+BATCHES_PER_THREAD = 4
 
 
 def default_jobs():
@@ -239,10 +241,11 @@ def _import_dask():
 
 
 def _dask(task, items, scheduler):
-    """Each item a task on the cluster at `scheduler`. The scheduler unpickles the task graph, so
-    it gets the task as bytes, and only the standard library's and cloudpickle's callables; this
-    module goes to the workers by value (the batch job's copy lives in a package only Blender can
-    import), so its code there names no other module of Keypose."""
+    """The items as tasks on the cluster at `scheduler`, small files several to a task (`_batches`).
+    The scheduler unpickles the task graph, so it gets the task as bytes, and only the standard
+    library's and cloudpickle's callables; this module goes to the workers by value (the batch
+    job's copy lives in a package only Blender can import), so its code there names no other
+    module of Keypose."""
     distributed, cloudpickle = _import_dask()
     cloudpickle.register_pickle_by_value(sys.modules[__name__])
     try:
@@ -253,14 +256,17 @@ def _dask(task, items, scheduler):
     try:
         if plugin:
             client.register_plugin(_servers_plugin(distributed, task), name=PLUGIN)
-        packed = cloudpickle.dumps(functools.partial(_attempt, _ask_plugin if plugin else task))
+        packed = cloudpickle.dumps(functools.partial(_attempts, _ask_plugin if plugin else task))
         function = client.submit(cloudpickle.loads, packed, pure=False)
-        futures = client.map(operator.call, [function] * len(items), items, pure=False)
-        index = {future.key: i for i, future in enumerate(futures)}
-        for future, outcome in distributed.as_completed(futures, with_results=True, raise_errors=False):
+        batches = _batches(items, sum(client.nthreads().values()))
+        futures = client.map(operator.call, [function] * len(batches),
+                             [[items[i] for i in batch] for batch in batches], pure=False)
+        batch_of = {future.key: batch for batch, future in zip(batches, futures)}
+        for future, outcomes in distributed.as_completed(futures, with_results=True, raise_errors=False):
+            batch = batch_of[future.key]
             if future.status == "error":  # e.g. a worker where Keypose's `core` is not importable
-                outcome = None, describe(future.exception())
-            yield index[future.key], outcome
+                outcomes = [(None, describe(future.exception()))] * len(batch)
+            yield from zip(batch, outcomes)
     except BaseException:
         client.cancel(futures)
         raise
@@ -269,6 +275,29 @@ def _dask(task, items, scheduler):
             with contextlib.suppress(Exception):
                 client.unregister_worker_plugin(PLUGIN)
         client.close()
+
+
+def _attempts(task, items):
+    return [_attempt(task, item) for item in items]
+
+
+def _batches(items, threads):
+    """The items' indices in runs of consecutive items, one Dask task each: files smaller than
+    TASK_BYTES together up to that size (Dask's own advice is tasks of 100 ms or more, as each
+    costs some milliseconds of its own), in at least BATCHES_PER_THREAD runs per worker thread
+    so that none waits for the last; anything else (a request, a file this process cannot see)
+    alone."""
+    sizes = [os.path.getsize(item) if isinstance(item, str) and os.path.isfile(item) else TASK_BYTES
+             for item in items]
+    limit = min(TASK_BYTES, sum(sizes) / max(1, BATCHES_PER_THREAD * threads))
+    batches, size = [], 0
+    for index, item_size in enumerate(sizes):
+        if not batches or size + item_size > limit:
+            batches.append([])
+            size = 0
+        batches[-1].append(index)
+        size += item_size
+    return batches
 
 
 def _servers_plugin(distributed, servers):

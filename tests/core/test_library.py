@@ -119,6 +119,27 @@ def test_a_task_the_workers_cannot_load_is_each_items_error(cluster):
     assert results == [(None, "ImportError: no module named 'keypose' here")] * 3
 
 
+def length_unless_bad(path):
+    text = Path(path).read_text()
+    if text == "bad":
+        raise ValueError(f"{path}: bad")
+    return len(text)
+
+
+def test_small_files_share_a_task_and_keep_their_own_outcomes(cluster, tmp_path):
+    files = []
+    for number in range(24):
+        files.append(tmp_path / f"take{number}.bvh")
+        files[-1].write_text("bad" if number in (5, 17) else "x" * (number + 1))
+    files = [str(path) for path in files]
+    assert len(pool._batches(files, threads=2)) < len(files)  # so some tasks carry several files
+    spread = pool.run(length_unless_bad, files, scheduler=cluster, errors=False)
+    assert spread == pool.run(length_unless_bad, files, jobs=1, errors=False)
+    assert spread[5] == (None, f"ValueError: {files[5]}: bad") and spread[6] == (7, None)
+    assert pool.run(LoadsNowhere(), files, scheduler=cluster, errors=False) == \
+        [(None, "ImportError: no module named 'keypose' here")] * len(files)
+
+
 def test_without_dask_the_scheduler_says_how_to_install_it(clips, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "distributed", None)  # as if it were not installed
     assert main(["detect", *clips, "--scheduler", "tcp://127.0.0.1:1"]) == 2

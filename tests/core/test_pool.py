@@ -116,3 +116,25 @@ def _within(seconds, make):
     thread.join(seconds)
     assert results, f"did not return within {seconds} s"
     return results[0]
+
+
+def _files(tmp_path, sizes):
+    paths = []
+    for number, size in enumerate(sizes):
+        path = tmp_path / f"take{number}.bvh"
+        path.write_bytes(b"x" * size)
+        paths.append(str(path))
+    return paths
+
+
+def test_dask_batches_join_consecutive_small_files_up_to_a_tasks_worth(tmp_path, monkeypatch):
+    monkeypatch.setattr(pool, "TASK_BYTES", 250)
+    items = _files(tmp_path, [100, 100, 100, 400, 100]) + ["a request, not a file"]
+    assert pool._batches(items, threads=0) == [[0, 1], [2], [3], [4], [5]]
+
+
+def test_dask_batches_are_enough_to_keep_every_worker_thread_busy(tmp_path):
+    items = _files(tmp_path, [10] * 40)
+    batches = pool._batches(items, threads=2)
+    assert len(batches) == pool.BATCHES_PER_THREAD * 2 and sum(batches, []) == list(range(40))
+    assert pool._batches(items[:1], threads=2) == [[0]]
