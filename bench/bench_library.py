@@ -124,7 +124,8 @@ def main():
         (one, cpu1), (two, cpu2), (dask, _) = (best[name, way] for way in ways)
         halves = best[name, "halves"]
         missed |= name in checked and (one / two < TARGET_JOBS or one / dask < TARGET_DASK)
-        print(f"{name + ('' if name in checked else ' *'):<22} {len(chosen):>5} {one:>8.1f}s {two:>8.1f}s {one / two:>7.2f}x {dask:>7.1f}s "
+        label = name if name in checked else name + " *"
+        print(f"{label:<22} {len(chosen):>5} {one:>8.1f}s {two:>8.1f}s {one / two:>7.2f}x {dask:>7.1f}s "
               f"{one / dask:>7.2f}x {halves:>6.1f}s {one / halves:>6.2f}x   {cpu1:6.1f} / {cpu2:.1f}")
     print(f"(targets: --jobs 2 {TARGET_JOBS}x, Dask {TARGET_DASK}x, * not checked; best of {args.rounds} rounds; "
           f"{os.cpu_count()} CPUs; load average {os.getloadavg()[0]:.1f}; ceiling: --jobs 1 against its takes "
