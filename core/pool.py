@@ -33,7 +33,7 @@ from .threads import THREADS_VARIABLE, cpu_count, one_thread
 DASK_HINT = 'pip install "dask[distributed]"'
 MARKER = "\x1ekeypose-reply\x1e"  # starts a reply on a worker's stdout, among whatever else it prints
 PLUGIN = "keypose-servers"
-TASK_BYTES = 1 << 20  # of mocap text, 0.1-0.2 s to read and detect: a Dask task's worth
+TASK_BYTES = 1 << 20  # of mocap text, about 0.2 s to read and detect: a Dask task's worth
 BATCHES_PER_THREAD = 4
 
 

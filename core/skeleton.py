@@ -83,8 +83,9 @@ def parse_bone_name(name):
         if stripped == base or not stripped:
             break
         base = stripped
-    if _stem(base) in _CENTRE_STEMS:  # ROOT, HIPS: a centre bone, whatever its first letter
-        return "", _stem(base)
+    low = _stem(base)
+    if low in _CENTRE_STEMS:  # ROOT, HIPS: a centre bone, whatever its first letter
+        return "", low
     for pattern in (_SIDE_KANJI, _SIDE_WORD, _SIDE_START, _SIDE_END):
         m = pattern.search(base)
         if m:
@@ -93,7 +94,6 @@ def parse_bone_name(name):
             side = _SIDE_LETTER.get(side, side)
             rest = base[: m.start(group)] + base[m.end(group):]
             return side, _stem(_TRAILING_NUMBER.sub("", rest) or rest)
-    low = _stem(base)
     # no case or separator marks the side (lhumerus, Rightarm): a side only if the rest is a limb stem
     for word in ("left", "right", "l", "r"):
         if low.startswith(word) and _is_limb_stem(low[len(word):]):
